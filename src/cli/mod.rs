@@ -1,0 +1,78 @@
+//! Subcommands and the options they share.
+
+mod sim;
+
+use anyhow::Result;
+use clap::{Args, Parser, Subcommand};
+use mini_decision::model::{Model, ModelConfig};
+use mini_decision::world::SimConfig;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+#[derive(Parser)]
+#[command(
+    name = "mini-decision",
+    version,
+    about = "Decision-making for the Mini social robot"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run episodes in the simulated world and print the article's metrics.
+    Sim(sim::SimArgs),
+    /// Print the SHA-256 of the model configuration that policies record.
+    ConfigHash(ModelArgs),
+}
+
+/// Where the model's numbers come from.
+#[derive(Args, Clone)]
+pub struct ModelArgs {
+    /// Model configuration (default: the embedded config/model.yaml).
+    #[arg(long, value_name = "FILE")]
+    pub model_config: Option<PathBuf>,
+}
+
+impl ModelArgs {
+    pub fn load(&self) -> Result<Arc<Model>> {
+        let cfg = match &self.model_config {
+            Some(path) => ModelConfig::from_file(path)?,
+            None => ModelConfig::default(),
+        };
+        Ok(Arc::new(Model::new(cfg)))
+    }
+}
+
+/// Where the simulated world's numbers come from.
+#[derive(Args, Clone)]
+pub struct SimWorldArgs {
+    /// Simulated-world configuration (default: the embedded config/sim.yaml).
+    #[arg(long, value_name = "FILE")]
+    pub sim_config: Option<PathBuf>,
+}
+
+impl SimWorldArgs {
+    pub fn load(&self, model: &Model) -> Result<SimConfig> {
+        Ok(match &self.sim_config {
+            Some(path) => SimConfig::from_file(path, model)?,
+            None => SimConfig::from_yaml(
+                mini_decision::world::sim::DEFAULT_SIM_YAML,
+                "embedded config/sim.yaml",
+                model,
+            )?,
+        })
+    }
+}
+
+pub fn run() -> Result<()> {
+    match Cli::parse().command {
+        Command::Sim(args) => sim::run(&args),
+        Command::ConfigHash(args) => {
+            println!("{}", args.load()?.config_sha256());
+            Ok(())
+        }
+    }
+}

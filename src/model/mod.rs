@@ -1,0 +1,368 @@
+//! The motivational model: Mini's artificial biology (SPEC section 2).
+//!
+//! Pure data and arithmetic, no I/O and no randomness: what happened in the
+//! world during a step arrives as a [`Perception`] from a world source (the
+//! simulator or the robot), so the simulator, the trainer, the node and bag
+//! replay all step this same code.
+
+pub mod config;
+mod types;
+
+pub use config::{ConfigError, ModelConfig, Weighting};
+pub use types::{
+    Action, AgendaEvent, AgendaKind, Need, Priority, Process, Stimulus, UnknownAction,
+};
+
+/// Number of inputs of a policy (SPEC section 3).
+pub const OBS_SIZE: usize = 11;
+/// The policy input: 7 motivations, light, user, agenda kind, agenda priority.
+pub type Observation = [f32; OBS_SIZE];
+
+const NP: usize = Process::COUNT;
+const NA: usize = Action::COUNT;
+
+/// The model's state: the processes' current values, the stimuli's
+/// intensities and the pending agenda event.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct State {
+    /// `cv_i`, in [0, 100], in [`Process`] order.
+    pub values: [f64; NP],
+    /// Light intensity in [0, 100].
+    pub light: f64,
+    /// User intensity in [0, 100]; the user is present iff it is above 0.
+    pub user: f64,
+    pub agenda: Option<AgendaEvent>,
+}
+
+/// What the world reports about one step (the seam between the model and
+/// the simulator or the robot's sensors).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Perception {
+    /// A face was detected during the step (drives the user intensity).
+    pub face_seen: bool,
+    /// Light intensity at the end of the step, 0..100. Non-finite values are
+    /// ignored (the last intensity is kept).
+    pub light: f64,
+    /// Whether the world let the action succeed: the affect arrived during
+    /// `request_affect` (70% in simulation, a touch on the robot); the user
+    /// answered `call_user`. Always true for the other actions.
+    pub action_succeeded: bool,
+    /// A new agenda event, offered only while none is pending.
+    pub agenda_arrival: Option<AgendaEvent>,
+}
+
+/// Quantities derived from a [`State`]: deficits, motivations, well-being.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Derived {
+    pub deficits: [f64; NP],
+    pub motivations: [f64; NP],
+    /// The process with the most intense motivation (the first on ties).
+    pub dominant: Process,
+    /// Physiological well-being, Eq. 6.
+    pub phys_wb: f64,
+}
+
+/// What one step did, beside the new state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transition {
+    pub derived: Derived,
+    /// Eq. 5: change of PhysWb + social reward + bonus (or death penalty).
+    pub reward: f64,
+    /// Social reward earned this step (Table 6).
+    pub social_reward: f64,
+    /// Social reward made available by an event that arrived this step.
+    pub social_available: f64,
+    /// The action's needs held and the world let it succeed.
+    pub effect_applied: bool,
+    /// The deficit of the dominant motivation (as of before the step) fell.
+    pub dominant_reduced: bool,
+    /// The agenda event this action served (cleared), if any.
+    pub served: Option<AgendaEvent>,
+    /// The process whose deficit reached the limit (the largest one).
+    pub death: Option<Process>,
+}
+
+/// The model with its configuration compiled into flat tables for speed.
+#[derive(Clone, Debug)]
+pub struct Model {
+    config: ModelConfig,
+    config_sha256: String,
+    drift: [f64; NP],
+    ideal: [f64; NP],
+    alpha: [f64; NP],
+    stimulus: [Stimulus; NP],
+    effects: [[f64; NP]; NA],
+    needs: [Need; NA],
+    clears: [Option<AgendaKind>; NA],
+    success_chance: [f64; NA],
+    user_step: f64,
+}
+
+impl Default for Model {
+    fn default() -> Self {
+        Model::new(ModelConfig::default())
+    }
+}
+
+impl Model {
+    pub fn new(config: ModelConfig) -> Self {
+        let p =
+            |f: fn(&config::ProcessConfig) -> f64| Process::ALL.map(|p| f(config.processes.get(p)));
+        let mut effects = [[0.0; NP]; NA];
+        for a in Action::ALL {
+            for (proc, v) in &config.actions.get(a).effects {
+                effects[a.index()][proc.index()] = *v;
+            }
+        }
+        Model {
+            drift: p(|c| c.variation),
+            ideal: p(|c| c.ideal),
+            alpha: p(|c| c.alpha),
+            stimulus: Process::ALL.map(|p| config.processes.get(p).stimulus),
+            effects,
+            needs: Action::ALL.map(|a| config.actions.get(a).needs),
+            clears: Action::ALL.map(|a| config.actions.get(a).clears),
+            success_chance: Action::ALL.map(|a| config.actions.get(a).success_chance),
+            user_step: config.stimuli.user_rate_per_second * config.step_seconds,
+            config_sha256: config.sha256(),
+            config,
+        }
+    }
+
+    pub fn config(&self) -> &ModelConfig {
+        &self.config
+    }
+
+    /// SHA-256 of the canonical configuration; policies record it.
+    pub fn config_sha256(&self) -> &str {
+        &self.config_sha256
+    }
+
+    pub fn ideal(&self, p: Process) -> f64 {
+        self.ideal[p.index()]
+    }
+
+    pub fn drift(&self, p: Process) -> f64 {
+        self.drift[p.index()]
+    }
+
+    /// Effect of `a` on process `p` per step, when its needs hold.
+    pub fn effect(&self, a: Action, p: Process) -> f64 {
+        self.effects[a.index()][p.index()]
+    }
+
+    pub fn needs(&self, a: Action) -> Need {
+        self.needs[a.index()]
+    }
+
+    pub fn clears(&self, a: Action) -> Option<AgendaKind> {
+        self.clears[a.index()]
+    }
+
+    /// Chance in simulation that `a` succeeds.
+    pub fn success_chance(&self, a: Action) -> f64 {
+        self.success_chance[a.index()]
+    }
+
+    pub fn is_dark(&self, light: f64) -> bool {
+        light < self.config.stimuli.dark_below
+    }
+
+    pub fn user_present(&self, state: &State) -> bool {
+        state.user > 0.0
+    }
+
+    pub fn needs_hold(&self, a: Action, state: &State) -> bool {
+        match self.needs[a.index()] {
+            Need::None => true,
+            Need::User => self.user_present(state),
+            Need::Dark => self.is_dark(state.light),
+        }
+    }
+
+    /// Social reward for serving an event of this priority (Table 6).
+    pub fn social_reward(&self, priority: Priority) -> f64 {
+        let s = &self.config.reward.social;
+        match priority {
+            Priority::Low => s.low,
+            Priority::Moderate => s.moderate,
+            Priority::High => s.high,
+        }
+    }
+
+    /// A state whose process values give exactly these deficits.
+    pub fn state_with_deficits(&self, deficits: [f64; NP], light: f64, user: f64) -> State {
+        let mut values = [0.0; NP];
+        for i in 0..NP {
+            // The deficit points away from the ideal, into [0, 100].
+            values[i] = if self.ideal[i] >= 50.0 {
+                self.ideal[i] - deficits[i]
+            } else {
+                self.ideal[i] + deficits[i]
+            }
+            .clamp(0.0, 100.0);
+        }
+        State {
+            values,
+            light,
+            user,
+            agenda: None,
+        }
+    }
+
+    /// Every process at its ideal value, stimuli and agenda empty.
+    pub fn ideal_state(&self) -> State {
+        State {
+            values: self.ideal,
+            light: 0.0,
+            user: 0.0,
+            agenda: None,
+        }
+    }
+
+    fn stimulus_intensity(&self, s: Stimulus, state: &State) -> f64 {
+        match s {
+            Stimulus::None => 0.0,
+            Stimulus::Light => state.light,
+            Stimulus::NotLight => 100.0 - state.light,
+            Stimulus::User => state.user,
+            Stimulus::NotUser => 100.0 - state.user,
+        }
+    }
+
+    /// Deficits (Eq. 2), motivations (Eq. 4) and PhysWb (Eq. 6-7).
+    pub fn derive(&self, state: &State) -> Derived {
+        let mut deficits = [0.0; NP];
+        let mut motivations = [0.0; NP];
+        let mut weighted = 0.0;
+        let mut dominant = 0;
+        for i in 0..NP {
+            let d = (self.ideal[i] - state.values[i]).abs();
+            let s = self.stimulus_intensity(self.stimulus[i], state);
+            let m = (d + self.alpha[i] * d * s).clamp(0.0, 100.0);
+            deficits[i] = d;
+            motivations[i] = m;
+            let w = match self.config.reward.wellbeing_weighting {
+                Weighting::CurrentValue => state.values[i] / 100.0,
+                Weighting::Uniform => 1.0,
+            };
+            weighted += w * d;
+            if m > motivations[dominant] {
+                dominant = i;
+            }
+        }
+        Derived {
+            deficits,
+            motivations,
+            dominant: Process::ALL[dominant],
+            phys_wb: 100.0 - weighted / NP as f64,
+        }
+    }
+
+    /// The observation a policy sees (SPEC section 3), in raw units.
+    pub fn observe(&self, state: &State, derived: &Derived) -> Observation {
+        let mut obs = [0.0f32; OBS_SIZE];
+        for (o, m) in obs.iter_mut().zip(derived.motivations) {
+            *o = m as f32;
+        }
+        obs[7] = if self.is_dark(state.light) { 0.0 } else { 1.0 };
+        obs[8] = if self.user_present(state) { 1.0 } else { 0.0 };
+        if let Some(ev) = state.agenda {
+            obs[9] = ev.kind as u8 as f32;
+            obs[10] = ev.priority as u8 as f32;
+        }
+        obs
+    }
+
+    /// One step of the model, in SPEC's fixed order:
+    ///
+    /// 1. `before` holds the dominant motivation and PhysWb before the step;
+    /// 2. natural drift;
+    /// 3. the action's effects, if its needs hold (judged on the stimuli as
+    ///    they were when the action was chosen) and the world let it
+    ///    succeed; the agenda event it serves is cleared;
+    /// 4. clamp to [0, 100];
+    /// 5. the world's stimuli and agenda arrival;
+    /// 6. deficits, motivations, well-being, reward;
+    /// 7. death.
+    pub fn step(
+        &self,
+        state: &mut State,
+        before: &Derived,
+        action: Action,
+        world: &Perception,
+    ) -> Transition {
+        let a = action.index();
+        let effect_applied = world.action_succeeded && self.needs_hold(action, state);
+        let user_present = self.user_present(state);
+
+        // 2-4
+        for i in 0..NP {
+            let mut v = state.values[i] + self.drift[i];
+            if effect_applied {
+                v += self.effects[a][i];
+            }
+            state.values[i] = v.clamp(0.0, 100.0);
+        }
+        let mut served = None;
+        let mut social_reward = 0.0;
+        if let (Some(kind), Some(ev)) = (self.clears[a], state.agenda)
+            && ev.kind == kind
+        {
+            // Serving clears the event even in an empty room, which wastes it.
+            state.agenda = None;
+            served = Some(ev);
+            if user_present {
+                social_reward = self.social_reward(ev.priority);
+            }
+        }
+
+        // 5
+        let du = if world.face_seen {
+            self.user_step
+        } else {
+            -self.user_step
+        };
+        state.user = (state.user + du).clamp(0.0, 100.0);
+        if world.light.is_finite() {
+            state.light = world.light.clamp(0.0, 100.0);
+        }
+        let mut social_available = 0.0;
+        if state.agenda.is_none()
+            && let Some(ev) = world.agenda_arrival
+        {
+            state.agenda = Some(ev);
+            social_available = self.social_reward(ev.priority);
+        }
+
+        // 6-7
+        let derived = self.derive(state);
+        let k = before.dominant.index();
+        let dominant_reduced = derived.deficits[k] < before.deficits[k];
+        let limit = self.config.reward.death_deficit;
+        let mut death = None;
+        for (i, &d) in derived.deficits.iter().enumerate() {
+            if d >= limit && death.is_none_or(|p: Process| d > derived.deficits[p.index()]) {
+                death = Some(Process::ALL[i]);
+            }
+        }
+        let r = &self.config.reward;
+        let bonus = if death.is_some() {
+            r.death_penalty
+        } else if dominant_reduced {
+            r.dominant_bonus
+        } else {
+            0.0
+        };
+        Transition {
+            reward: (derived.phys_wb - before.phys_wb) + social_reward + bonus,
+            derived,
+            social_reward,
+            social_available,
+            effect_applied,
+            dominant_reduced,
+            served,
+            death,
+        }
+    }
+}

@@ -1,0 +1,121 @@
+//! Baseline policies: random, the homeostatic heuristic, and a constant one.
+
+use super::Policy;
+use crate::model::{Action, AgendaKind, Model, Need, Observation, Process};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Uniform over the ten actions, from its own seeded stream.
+#[derive(Clone, Debug)]
+pub struct RandomPolicy {
+    rng: ChaCha8Rng,
+}
+
+impl RandomPolicy {
+    pub fn new(seed: u64) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        // Another stream than the world's, which may share the seed.
+        rng.set_stream(1);
+        RandomPolicy { rng }
+    }
+}
+
+impl Policy for RandomPolicy {
+    fn act(&mut self, _obs: &Observation) -> Action {
+        Action::ALL[self.rng.random_range(0..Action::COUNT)]
+    }
+
+    fn describe(&self) -> String {
+        "random".into()
+    }
+}
+
+/// Always the same action.
+#[derive(Clone, Copy, Debug)]
+pub struct Always(pub Action);
+
+impl Policy for Always {
+    fn act(&mut self, _obs: &Observation) -> Action {
+        self.0
+    }
+
+    fn describe(&self) -> String {
+        format!("always:{}", self.0)
+    }
+}
+
+/// The classic homeostatic rule, reading only the observation:
+/// serve a pending agenda event while the user is present; otherwise act on
+/// the most intense motivation with the action that best reduces its
+/// deficit, calling the user when that action needs an absent user and
+/// falling to the next motivation when it needs a dark room that is lit.
+#[derive(Clone, Debug)]
+pub struct Heuristic {
+    /// Per process, the action with the largest deficit-reducing effect.
+    remedy: [Option<Action>; Process::COUNT],
+    needs: [Need; Action::COUNT],
+    serves_activity: Action,
+    serves_reminder: Action,
+}
+
+impl Heuristic {
+    /// Derives the remedies from the model's own tables.
+    pub fn new(model: &Model) -> Self {
+        let remedy = Process::ALL.map(|p| {
+            let toward_ideal = if model.ideal(p) >= 50.0 { 1.0 } else { -1.0 };
+            Action::ALL
+                .into_iter()
+                .map(|a| (a, toward_ideal * model.effect(a, p)))
+                .filter(|&(_, gain)| gain > 0.0)
+                .fold(None, |best: Option<(Action, f64)>, (a, g)| match best {
+                    Some((_, bg)) if bg >= g => best,
+                    _ => Some((a, g)),
+                })
+                .map(|(a, _)| a)
+        });
+        let serving = |kind| {
+            Action::ALL
+                .into_iter()
+                .find(|&a| model.clears(a) == Some(kind))
+                .expect("validated config: one action serves each agenda kind")
+        };
+        Heuristic {
+            remedy,
+            needs: Action::ALL.map(|a| model.needs(a)),
+            serves_activity: serving(AgendaKind::Activity),
+            serves_reminder: serving(AgendaKind::Reminder),
+        }
+    }
+}
+
+impl Policy for Heuristic {
+    fn act(&mut self, obs: &Observation) -> Action {
+        let lighted = obs[7] > 0.5;
+        let user = obs[8] > 0.5;
+        if user {
+            match obs[9] as u8 {
+                1 => return self.serves_activity,
+                2 => return self.serves_reminder,
+                _ => {}
+            }
+        }
+        let mut order: [usize; Process::COUNT] = std::array::from_fn(|i| i);
+        // Most intense first; the sort is stable, so ties keep table order.
+        order.sort_by(|&a, &b| obs[b].total_cmp(&obs[a]));
+        for i in order {
+            let Some(action) = self.remedy[i] else {
+                continue;
+            };
+            match self.needs[action.index()] {
+                Need::User if !user => return Action::CallUser,
+                Need::Dark if lighted => continue,
+                _ => return action,
+            }
+        }
+        Action::Wait
+    }
+
+    fn describe(&self) -> String {
+        "heuristic".into()
+    }
+}
