@@ -12,7 +12,7 @@ pub const DEFAULT_MODEL_YAML: &str = include_str!("../../config/model.yaml");
 
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}")]
     Read {
         path: String,
         source: std::io::Error,
@@ -29,20 +29,17 @@ pub enum ConfigError {
     },
 }
 
-/// Parses YAML into `T`, naming the path of the offending key on error.
+/// Parses YAML into `T`; serde_yaml's messages already name the key's path
+/// and position.
 pub(crate) fn parse_yaml<T: serde::de::DeserializeOwned>(
     text: &str,
     origin: &str,
 ) -> Result<T, ConfigError> {
-    let de = serde_yaml::Deserializer::from_str(text);
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner().to_string();
-        let message = if path == "." || path.is_empty() {
-            inner
-        } else {
-            format!("{path}: {inner}")
-        };
+    serde_yaml::from_str(text).map_err(|e| {
+        let mut message = e.to_string();
+        if let Some(loc) = e.location().filter(|_| !message.contains(" at line ")) {
+            message += &format!(" at line {} column {}", loc.line(), loc.column());
+        }
         ConfigError::Parse {
             origin: origin.to_string(),
             message,
