@@ -49,9 +49,14 @@ fn waiting_from_ideal_dies_when_the_drift_rates_say() {
     assert!(last.terminated && !last.truncated);
     let summary = last.info.episode.unwrap();
     assert_eq!(summary.steps, expected_step);
-    let End::Deficit(cause) = summary.end else { panic!("survived") };
+    let End::Deficit(cause) = summary.end else {
+        panic!("survived")
+    };
     assert!(causes.contains(&cause), "{cause} not in {causes:?}");
-    assert!(matches!(cause, Process::SocialEntertainment | Process::SelfEntertainment));
+    assert!(matches!(
+        cause,
+        Process::SocialEntertainment | Process::SelfEntertainment
+    ));
 }
 
 #[test]
@@ -82,12 +87,19 @@ fn random_init_keeps_deficits_within_40_and_starts_without_an_event() {
     for seed in 0..200 {
         e.reset(Some(seed));
         let d = e.derived();
-        assert!(d.deficits.iter().all(|&x| (0.0..=MAX_INITIAL_DEFICIT).contains(&x)));
+        assert!(
+            d.deficits
+                .iter()
+                .all(|&x| (0.0..=MAX_INITIAL_DEFICIT).contains(&x))
+        );
         assert_eq!(e.state().agenda, None);
         assert_eq!(e.state().user, 0.0);
         lighted += (e.observation()[7] == 1.0) as u32;
     }
-    assert!((60..=140).contains(&lighted), "about half start lighted: {lighted}");
+    assert!(
+        (60..=140).contains(&lighted),
+        "about half start lighted: {lighted}"
+    );
 }
 
 #[test]
@@ -112,9 +124,16 @@ fn light_periods_stay_within_their_bounds() {
                 run += 1;
                 continue;
             }
-            let [lo, hi] = if current == 1.0 { sim.light.lighted_steps } else { sim.light.dark_steps };
+            let [lo, hi] = if current == 1.0 {
+                sim.light.lighted_steps
+            } else {
+                sim.light.dark_steps
+            };
             let lo = if first { 1 } else { lo };
-            assert!((lo..=hi).contains(&(run + u32::from(first))), "{current} period of {run}");
+            assert!(
+                (lo..=hi).contains(&(run + u32::from(first))),
+                "{current} period of {run}"
+            );
             (current, run, first) = (obs[7], 1, false);
         }
     }
@@ -178,12 +197,21 @@ fn heuristic_calls_the_user_and_serves_the_agenda() {
 fn vector_env_matches_scalar_envs_through_autoreset() {
     let n = 4;
     let model = Arc::new(Model::default());
-    let options = EnvOptions { max_steps: 120, init: Init::Random };
+    let options = EnvOptions {
+        max_steps: 120,
+        init: Init::Random,
+    };
     let mut venv = VecEnv::new(n, model.clone(), SimConfig::default(), options);
-    let mut scalars: Vec<Env> = (0..n).map(|_| Env::new(model.clone(), SimConfig::default(), options)).collect();
+    let mut scalars: Vec<Env> = (0..n)
+        .map(|_| Env::new(model.clone(), SimConfig::default(), options))
+        .collect();
     let mut out = VecStep::default();
     venv.reset(Some(40), &mut out);
-    let mut obs: Vec<_> = scalars.iter_mut().enumerate().map(|(i, e)| e.reset(Some(40 + i as u64))).collect();
+    let mut obs: Vec<_> = scalars
+        .iter_mut()
+        .enumerate()
+        .map(|(i, e)| e.reset(Some(40 + i as u64)))
+        .collect();
     for i in 0..n {
         assert_eq!(&out.observations[i * 11..(i + 1) * 11], &obs[i]);
     }
@@ -195,11 +223,17 @@ fn vector_env_matches_scalar_envs_through_autoreset() {
         for i in 0..n {
             let s = scalars[i].step(actions[i]).unwrap();
             assert_eq!(out.rewards[i], s.reward);
-            assert_eq!((out.terminated[i], out.truncated[i]), (s.terminated, s.truncated));
+            assert_eq!(
+                (out.terminated[i], out.truncated[i]),
+                (s.terminated, s.truncated)
+            );
             assert_eq!(out.episodes[i], s.info.episode);
             let row = &out.observations[i * 11..(i + 1) * 11];
             if s.terminated || s.truncated {
-                assert_eq!(&out.final_observations[i * 11..(i + 1) * 11], &s.observation);
+                assert_eq!(
+                    &out.final_observations[i * 11..(i + 1) * 11],
+                    &s.observation
+                );
                 obs[i] = scalars[i].reset(None);
                 resets += 1;
             } else {
@@ -208,12 +242,23 @@ fn vector_env_matches_scalar_envs_through_autoreset() {
             assert_eq!(row, &obs[i]);
         }
     }
-    assert!(resets >= n, "every copy went through an autoreset ({resets})");
+    assert!(
+        resets >= n,
+        "every copy went through an autoreset ({resets})"
+    );
 }
 
 #[test]
 fn vector_env_refuses_to_step_before_reset() {
-    let mut venv = VecEnv::new(2, Arc::new(Model::default()), SimConfig::default(), EnvOptions::default());
+    let mut venv = VecEnv::new(
+        2,
+        Arc::new(Model::default()),
+        SimConfig::default(),
+        EnvOptions::default(),
+    );
     let mut out = VecStep::default();
-    assert_eq!(venv.step(&[Action::Wait, Action::Wait], &mut out), Err(EnvError::EpisodeOver));
+    assert_eq!(
+        venv.step(&[Action::Wait, Action::Wait], &mut out),
+        Err(EnvError::EpisodeOver)
+    );
 }

@@ -1,8 +1,11 @@
 //! Hand-computed and table-driven cases for the motivational model.
 
+// Indexed loops read best against the tables by process index.
+#![allow(clippy::needless_range_loop)]
+
 use mini_decision::model::{
-    Action, AgendaEvent, AgendaKind, Model, ModelConfig, Perception, Priority, Process, State,
-    Weighting,
+    Action, AgendaEvent, AgendaKind, Derived, Model, ModelConfig, Perception, Priority, Process,
+    State, Transition, Weighting,
 };
 
 const EPS: f64 = 1e-9;
@@ -30,9 +33,22 @@ fn perception(face_seen: bool, light: f64) -> Perception {
     }
 }
 
-fn step(m: &Model, state: &mut State, action: Action, p: Perception) -> mini_decision::model::Transition {
+fn step(m: &Model, state: &mut State, action: Action, p: Perception) -> Transition {
+    let mut derived = m.derive(state);
+    m.step(state, &mut derived, action, &p)
+}
+
+/// Steps and returns the derived quantities from before the step too.
+fn step_from(m: &Model, state: &mut State, action: Action, p: Perception) -> (Derived, Transition) {
     let before = m.derive(state);
-    m.step(state, &before, action, &p)
+    let mut derived = before;
+    let t = m.step(state, &mut derived, action, &p);
+    assert_eq!(
+        derived,
+        m.derive(state),
+        "step leaves the new state's derived values"
+    );
+    (before, t)
 }
 
 fn assert_close(a: f64, b: f64, what: &str) {
@@ -45,11 +61,26 @@ fn table4() -> Vec<(Action, [f64; 7], bool, bool)> {
     vec![
         (Sleep, [-2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.4], false, true),
         (Wait, [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.3], false, false),
-        (PlayWithUser, [0.0, 2.8, 0.0, 0.0, 0.0, 0.0, -0.4], true, false),
-        (PlayAlone, [0.0, 0.0, 2.5, 0.0, 0.0, 0.0, -0.2], false, false),
+        (
+            PlayWithUser,
+            [0.0, 2.8, 0.0, 0.0, 0.0, 0.0, -0.4],
+            true,
+            false,
+        ),
+        (
+            PlayAlone,
+            [0.0, 0.0, 2.5, 0.0, 0.0, 0.0, -0.2],
+            false,
+            false,
+        ),
         (Talk, [0.0, 0.0, 0.0, 2.6, 0.0, 0.0, -0.2], true, false),
         (Meditate, [0.0, 0.0, 0.0, 0.0, 0.0, -2.2, 0.1], false, false),
-        (RequestAffect, [0.0, 0.0, 0.0, 0.0, 3.2, 0.0, 0.0], true, false),
+        (
+            RequestAffect,
+            [0.0, 0.0, 0.0, 0.0, 3.2, 0.0, 0.0],
+            true,
+            false,
+        ),
         (CallUser, [0.0; 7], false, false),
         (PlannedActivity, [0.0; 7], false, false),
         (TellReminder, [0.0; 7], false, false),
@@ -67,7 +98,11 @@ fn every_action_applies_its_effect_when_its_needs_hold() {
         let t = step(&m, &mut s, action, perception(true, 0.0));
         assert!(t.effect_applied, "{action}");
         for i in 0..7 {
-            assert_close(s.values[i], 50.0 + DRIFT[i] + effects[i], &format!("{action} on process {i}"));
+            assert_close(
+                s.values[i],
+                50.0 + DRIFT[i] + effects[i],
+                &format!("{action} on process {i}"),
+            );
         }
     }
 }
@@ -88,7 +123,11 @@ fn an_action_whose_needs_fail_only_drifts() {
             let t = step(&m, &mut s, action, perception(true, light));
             assert!(!t.effect_applied, "{action} with {why}");
             for i in 0..7 {
-                assert_close(s.values[i], 50.0 + DRIFT[i], &format!("{action} ({why}) on process {i}"));
+                assert_close(
+                    s.values[i],
+                    50.0 + DRIFT[i],
+                    &format!("{action} ({why}) on process {i}"),
+                );
             }
         }
     }
@@ -163,9 +202,17 @@ fn deficits_motivations_and_dominant_by_hand() {
     }
     assert_eq!(d.dominant, Process::SocialEntertainment);
     // Eq. 6-7: 100 - mean(cv/100 * d).
-    let weighted: f64 = [0.3 * 30.0, 0.6 * 40.0, 0.8 * 20.0, 0.9 * 10.0, 0.0, 0.1 * 10.0, 0.7 * 30.0]
-        .iter()
-        .sum();
+    let weighted: f64 = [
+        0.3 * 30.0,
+        0.6 * 40.0,
+        0.8 * 20.0,
+        0.9 * 10.0,
+        0.0,
+        0.1 * 10.0,
+        0.7 * 30.0,
+    ]
+    .iter()
+    .sum();
     assert_close(d.phys_wb, 100.0 - weighted / 7.0, "PhysWb");
 }
 
@@ -198,18 +245,17 @@ fn reward_is_phys_wb_change_plus_bonus() {
     let m = model();
     // Dominant: sleep (deficit 30, dark). Sleeping cuts it by 1.8 -> bonus.
     let mut s = m.state_with_deficits([30.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0], 0.0, 0.0);
-    let before = m.derive(&s);
+    let (before, t) = step_from(&m, &mut s, Action::Sleep, perception(false, 0.0));
     assert_eq!(before.dominant, Process::Sleep);
-    let t = m.step(&mut s, &before, Action::Sleep, &perception(false, 0.0));
     assert!(t.dominant_reduced);
-    assert_close(t.reward, t.derived.phys_wb - before.phys_wb + 1.0, "reward");
+    assert_close(t.reward, t.phys_wb - before.phys_wb + 1.0, "reward");
 
     // Waiting does nothing for sleep: no bonus.
     let mut s2 = m.state_with_deficits([30.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0], 0.0, 0.0);
-    let before = m.derive(&s2);
-    let t = m.step(&mut s2, &before, Action::Wait, &perception(false, 0.0));
+    let (before, t) = step_from(&m, &mut s2, Action::Wait, perception(false, 0.0));
+
     assert!(!t.dominant_reduced);
-    assert_close(t.reward, t.derived.phys_wb - before.phys_wb, "reward");
+    assert_close(t.reward, t.phys_wb - before.phys_wb, "reward");
 }
 
 #[test]
@@ -224,15 +270,22 @@ fn an_effect_smaller_than_the_drift_earns_no_bonus() {
 #[test]
 fn social_rewards_per_priority_with_the_user_present() {
     let m = model();
-    for (kind, action) in [(AgendaKind::Activity, Action::PlannedActivity), (AgendaKind::Reminder, Action::TellReminder)] {
-        for (priority, reward) in [(Priority::Low, 2.0), (Priority::Moderate, 3.0), (Priority::High, 4.0)] {
+    for (kind, action) in [
+        (AgendaKind::Activity, Action::PlannedActivity),
+        (AgendaKind::Reminder, Action::TellReminder),
+    ] {
+        for (priority, reward) in [
+            (Priority::Low, 2.0),
+            (Priority::Moderate, 3.0),
+            (Priority::High, 4.0),
+        ] {
             let mut s = mid_state(50.0, 10.0);
             s.agenda = Some(AgendaEvent { kind, priority });
-            let before = m.derive(&s);
-            let t = m.step(&mut s, &before, action, &perception(true, 50.0));
+            let (before, t) = step_from(&m, &mut s, action, perception(true, 50.0));
+
             assert_eq!(t.social_reward, reward, "{kind:?} {priority:?}");
             assert_eq!(s.agenda, None);
-            assert_close(t.reward, t.derived.phys_wb - before.phys_wb + reward, "reward");
+            assert_close(t.reward, t.phys_wb - before.phys_wb + reward, "reward");
         }
     }
 }
@@ -241,7 +294,10 @@ fn social_rewards_per_priority_with_the_user_present() {
 fn serving_an_empty_room_clears_the_event_for_nothing() {
     let m = model();
     let mut s = mid_state(50.0, 0.0);
-    s.agenda = Some(AgendaEvent { kind: AgendaKind::Reminder, priority: Priority::High });
+    s.agenda = Some(AgendaEvent {
+        kind: AgendaKind::Reminder,
+        priority: Priority::High,
+    });
     let t = step(&m, &mut s, Action::TellReminder, perception(false, 50.0));
     assert_eq!(s.agenda, None);
     assert_eq!(t.social_reward, 0.0);
@@ -251,7 +307,10 @@ fn serving_an_empty_room_clears_the_event_for_nothing() {
 #[test]
 fn the_wrong_serving_action_leaves_the_event() {
     let m = model();
-    let ev = AgendaEvent { kind: AgendaKind::Activity, priority: Priority::Low };
+    let ev = AgendaEvent {
+        kind: AgendaKind::Activity,
+        priority: Priority::Low,
+    };
     let mut s = mid_state(50.0, 10.0);
     s.agenda = Some(ev);
     let t = step(&m, &mut s, Action::TellReminder, perception(true, 50.0));
@@ -263,14 +322,17 @@ fn the_wrong_serving_action_leaves_the_event() {
 #[test]
 fn agenda_arrivals_fill_a_free_slot_and_count_as_available() {
     let m = model();
-    let ev = AgendaEvent { kind: AgendaKind::Reminder, priority: Priority::Moderate };
+    let ev = AgendaEvent {
+        kind: AgendaKind::Reminder,
+        priority: Priority::Moderate,
+    };
     let mut s = mid_state(50.0, 0.0);
     let mut p = perception(false, 50.0);
     p.agenda_arrival = Some(ev);
     let t = step(&m, &mut s, Action::Wait, p);
     assert_eq!(s.agenda, Some(ev));
     assert_eq!(t.social_available, 3.0);
-    let obs = m.observe(&s, &t.derived);
+    let obs = m.observe(&s, &m.derive(&s));
     assert_eq!((obs[9], obs[10]), (2.0, 2.0));
 }
 
@@ -304,10 +366,10 @@ fn death_when_a_deficit_reaches_100_replaces_the_bonus() {
     // Self entertainment at 0.2: drift -0.3 takes it to 0 (deficit 100).
     let mut s = mid_state(50.0, 0.0);
     s.values[2] = 0.2;
-    let before = m.derive(&s);
-    let t = m.step(&mut s, &before, Action::Wait, &perception(false, 50.0));
+    let (before, t) = step_from(&m, &mut s, Action::Wait, perception(false, 50.0));
+
     assert_eq!(t.death, Some(Process::SelfEntertainment));
-    assert_close(t.reward, t.derived.phys_wb - before.phys_wb - 10.0, "reward");
+    assert_close(t.reward, t.phys_wb - before.phys_wb - 10.0, "reward");
 }
 
 #[test]
@@ -317,7 +379,10 @@ fn observation_layout_follows_the_contract() {
         values: [30.0, 60.0, 80.0, 90.0, 100.0, 10.0, 70.0],
         light: 4.0,
         user: 0.5,
-        agenda: Some(AgendaEvent { kind: AgendaKind::Activity, priority: Priority::High }),
+        agenda: Some(AgendaEvent {
+            kind: AgendaKind::Activity,
+            priority: Priority::High,
+        }),
     };
     let d = m.derive(&s);
     let obs = m.observe(&s, &d);

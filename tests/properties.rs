@@ -16,7 +16,10 @@ fn init() -> impl Strategy<Value = Init> {
 /// Runs the actions (cycled) until the episode ends; returns every step's
 /// observation and reward.
 fn trajectory(seed: u64, init: Init, actions: &[Action]) -> (Vec<[f32; 11]>, Vec<f64>, Env) {
-    let mut env = Env::with_defaults(EnvOptions { max_steps: 600, init });
+    let mut env = Env::with_defaults(EnvOptions {
+        max_steps: 600,
+        init,
+    });
     let mut obs = vec![env.reset(Some(seed))];
     let mut rewards = Vec::new();
     for &a in actions.iter().cycle() {
@@ -24,7 +27,10 @@ fn trajectory(seed: u64, init: Init, actions: &[Action]) -> (Vec<[f32; 11]>, Vec
         obs.push(s.observation);
         rewards.push(s.reward);
         let st = env.state();
-        assert!(st.values.iter().all(|v| (0.0..=100.0).contains(v)), "{st:?}");
+        assert!(
+            st.values.iter().all(|v| (0.0..=100.0).contains(v)),
+            "{st:?}"
+        );
         assert!((0.0..=100.0).contains(&st.light) && (0.0..=100.0).contains(&st.user));
         if s.terminated || s.truncated {
             break;

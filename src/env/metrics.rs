@@ -42,7 +42,7 @@ impl EpisodeStats {
     pub fn record(&mut self, t: &Transition) {
         self.reward += t.reward;
         self.steps += 1;
-        self.phys_wb_sum += t.derived.phys_wb;
+        self.phys_wb_sum += t.phys_wb;
         self.social_reward += t.social_reward;
         self.social_available += t.social_available;
     }

@@ -115,10 +115,7 @@ impl Env {
             return Err(EnvError::EpisodeOver);
         }
         let perception = self.world.perceive(&self.model, &self.state, action);
-        let t = self
-            .model
-            .step(&mut self.state, &self.derived, action, &perception);
-        self.derived = t.derived;
+        let t = (self.model).step(&mut self.state, &mut self.derived, action, &perception);
         self.steps += 1;
         self.stats.record(&t);
         let terminated = t.death.is_some();
@@ -131,10 +128,10 @@ impl Env {
             terminated,
             truncated,
             info: StepInfo {
-                phys_wb: t.derived.phys_wb,
+                phys_wb: t.phys_wb,
                 social_reward: t.social_reward,
                 social_available: t.social_available,
-                dominant: t.derived.dominant,
+                dominant: self.derived.dominant,
                 effect_applied: t.effect_applied,
                 dominant_reduced: t.dominant_reduced,
                 death: t.death,

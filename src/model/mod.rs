@@ -65,7 +65,8 @@ pub struct Derived {
 /// What one step did, beside the new state.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Transition {
-    pub derived: Derived,
+    /// PhysWb after the step.
+    pub phys_wb: f64,
     /// Eq. 5: change of PhysWb + social reward + bonus (or death penalty).
     pub reward: f64,
     /// Social reward earned this step (Table 6).
@@ -82,6 +83,11 @@ pub struct Transition {
     pub death: Option<Process>,
 }
 
+/// A pairwise sum: shorter dependency chains than a running total.
+fn sum7(x: &[f64; NP]) -> f64 {
+    ((x[0] + x[1]) + (x[2] + x[3])) + ((x[4] + x[5]) + x[6])
+}
+
 /// The model with its configuration compiled into flat tables for speed.
 #[derive(Clone, Debug)]
 pub struct Model {
@@ -89,8 +95,14 @@ pub struct Model {
     config_sha256: String,
     drift: [f64; NP],
     ideal: [f64; NP],
-    alpha: [f64; NP],
-    stimulus: [Stimulus; NP],
+    /// Eq. 4's `alpha_i * s_i` as `gain0 + gain_light * light + gain_user * user`,
+    /// so that deriving needs no branch per process.
+    gain0: [f64; NP],
+    gain_light: [f64; NP],
+    gain_user: [f64; NP],
+    /// Eq. 7's `w_i` as `w_scale * cv_i + w_offset`.
+    w_scale: f64,
+    w_offset: f64,
     effects: [[f64; NP]; NA],
     needs: [Need; NA],
     clears: [Option<AgendaKind>; NA],
@@ -114,11 +126,32 @@ impl Model {
                 effects[a.index()][proc.index()] = *v;
             }
         }
+        // s_i = s0 + sl * light + su * user for each kind of stimulus.
+        let linear = |s: Stimulus| match s {
+            Stimulus::None => (0.0, 0.0, 0.0),
+            Stimulus::Light => (0.0, 1.0, 0.0),
+            Stimulus::NotLight => (100.0, -1.0, 0.0),
+            Stimulus::User => (0.0, 0.0, 1.0),
+            Stimulus::NotUser => (100.0, 0.0, -1.0),
+        };
+        let gain = |pick: fn((f64, f64, f64)) -> f64| {
+            Process::ALL.map(|p| {
+                let c = config.processes.get(p);
+                c.alpha * pick(linear(c.stimulus))
+            })
+        };
+        let (w_scale, w_offset) = match config.reward.wellbeing_weighting {
+            Weighting::CurrentValue => (0.01, 0.0),
+            Weighting::Uniform => (0.0, 1.0),
+        };
         Model {
             drift: p(|c| c.variation),
             ideal: p(|c| c.ideal),
-            alpha: p(|c| c.alpha),
-            stimulus: Process::ALL.map(|p| config.processes.get(p).stimulus),
+            gain0: gain(|l| l.0),
+            gain_light: gain(|l| l.1),
+            gain_user: gain(|l| l.2),
+            w_scale,
+            w_offset,
             effects,
             needs: Action::ALL.map(|a| config.actions.get(a).needs),
             clears: Action::ALL.map(|a| config.actions.get(a).clears),
@@ -172,6 +205,7 @@ impl Model {
         state.user > 0.0
     }
 
+    #[inline]
     pub fn needs_hold(&self, a: Action, state: &State) -> bool {
         match self.needs[a.index()] {
             Need::None => true,
@@ -220,46 +254,48 @@ impl Model {
         }
     }
 
-    fn stimulus_intensity(&self, s: Stimulus, state: &State) -> f64 {
-        match s {
-            Stimulus::None => 0.0,
-            Stimulus::Light => state.light,
-            Stimulus::NotLight => 100.0 - state.light,
-            Stimulus::User => state.user,
-            Stimulus::NotUser => 100.0 - state.user,
-        }
-    }
-
     /// Deficits (Eq. 2), motivations (Eq. 4) and PhysWb (Eq. 6-7).
     pub fn derive(&self, state: &State) -> Derived {
-        let mut deficits = [0.0; NP];
-        let mut motivations = [0.0; NP];
-        let mut weighted = 0.0;
-        let mut dominant = 0;
+        let mut d = Derived {
+            deficits: [0.0; NP],
+            motivations: [0.0; NP],
+            dominant: Process::Sleep,
+            phys_wb: 0.0,
+        };
+        self.derive_into(state, &mut d);
+        d
+    }
+
+    /// [`Model::derive`] in place (the hot path copies nothing).
+    #[inline]
+    pub fn derive_into(&self, state: &State, out: &mut Derived) {
+        let Derived {
+            deficits,
+            motivations,
+            ..
+        } = out;
+        let mut weighted = [0.0; NP];
         for i in 0..NP {
-            let d = (self.ideal[i] - state.values[i]).abs();
-            let s = self.stimulus_intensity(self.stimulus[i], state);
-            let m = (d + self.alpha[i] * d * s).clamp(0.0, 100.0);
+            let cv = state.values[i];
+            let d = (self.ideal[i] - cv).abs();
+            let gain =
+                self.gain0[i] + self.gain_light[i] * state.light + self.gain_user[i] * state.user;
             deficits[i] = d;
-            motivations[i] = m;
-            let w = match self.config.reward.wellbeing_weighting {
-                Weighting::CurrentValue => state.values[i] / 100.0,
-                Weighting::Uniform => 1.0,
-            };
-            weighted += w * d;
-            if m > motivations[dominant] {
+            motivations[i] = (d + gain * d).clamp(0.0, 100.0);
+            weighted[i] = (self.w_scale * cv + self.w_offset) * d;
+        }
+        let mut dominant = 0;
+        for i in 1..NP {
+            if motivations[i] > motivations[dominant] {
                 dominant = i;
             }
         }
-        Derived {
-            deficits,
-            motivations,
-            dominant: Process::ALL[dominant],
-            phys_wb: 100.0 - weighted / NP as f64,
-        }
+        out.dominant = Process::ALL[dominant];
+        out.phys_wb = 100.0 - sum7(&weighted) / NP as f64;
     }
 
     /// The observation a policy sees (SPEC section 3), in raw units.
+    #[inline]
     pub fn observe(&self, state: &State, derived: &Derived) -> Observation {
         let mut obs = [0.0f32; OBS_SIZE];
         for (o, m) in obs.iter_mut().zip(derived.motivations) {
@@ -276,7 +312,8 @@ impl Model {
 
     /// One step of the model, in SPEC's fixed order:
     ///
-    /// 1. `before` holds the dominant motivation and PhysWb before the step;
+    /// 1. `derived` holds the dominant motivation and PhysWb before the step
+    ///    (on return it holds the new state's);
     /// 2. natural drift;
     /// 3. the action's effects, if its needs hold (judged on the stimuli as
     ///    they were when the action was chosen) and the world let it
@@ -285,13 +322,17 @@ impl Model {
     /// 5. the world's stimuli and agenda arrival;
     /// 6. deficits, motivations, well-being, reward;
     /// 7. death.
+    #[inline]
     pub fn step(
         &self,
         state: &mut State,
-        before: &Derived,
+        derived: &mut Derived,
         action: Action,
         world: &Perception,
     ) -> Transition {
+        let before_dominant = derived.dominant.index();
+        let before_deficit = derived.deficits[before_dominant];
+        let before_wb = derived.phys_wb;
         let a = action.index();
         let effect_applied = world.action_succeeded && self.needs_hold(action, state);
         let user_present = self.user_present(state);
@@ -336,16 +377,16 @@ impl Model {
         }
 
         // 6-7
-        let derived = self.derive(state);
-        let k = before.dominant.index();
-        let dominant_reduced = derived.deficits[k] < before.deficits[k];
-        let limit = self.config.reward.death_deficit;
-        let mut death = None;
-        for (i, &d) in derived.deficits.iter().enumerate() {
-            if d >= limit && death.is_none_or(|p: Process| d > derived.deficits[p.index()]) {
-                death = Some(Process::ALL[i]);
+        self.derive_into(state, derived);
+        let dominant_reduced = derived.deficits[before_dominant] < before_deficit;
+        let mut worst = 0;
+        for i in 1..NP {
+            if derived.deficits[i] > derived.deficits[worst] {
+                worst = i;
             }
         }
+        let death = (derived.deficits[worst] >= self.config.reward.death_deficit)
+            .then_some(Process::ALL[worst]);
         let r = &self.config.reward;
         let bonus = if death.is_some() {
             r.death_penalty
@@ -355,8 +396,8 @@ impl Model {
             0.0
         };
         Transition {
-            reward: (derived.phys_wb - before.phys_wb) + social_reward + bonus,
-            derived,
+            reward: (derived.phys_wb - before_wb) + social_reward + bonus,
+            phys_wb: derived.phys_wb,
             social_reward,
             social_available,
             effect_applied,

@@ -4,6 +4,7 @@
 use super::World;
 use crate::model::config::{Checks, ConfigError, parse_yaml, read_file};
 use crate::model::{Action, AgendaEvent, AgendaKind, Model, Perception, Priority, State};
+use rand::distr::Bernoulli;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -162,10 +163,20 @@ pub enum Init {
 /// Largest initial deficit under [`Init::Random`].
 pub const MAX_INITIAL_DEFICIT: f64 = 40.0;
 
+/// The per-step chances, prepared once (the hot path only compares).
+#[derive(Clone, Debug)]
+struct Chances {
+    user_arrive: Bernoulli,
+    user_leave: Bernoulli,
+    agenda_arrive: Bernoulli,
+    activity: Bernoulli,
+}
+
 /// The simulated world's own state and its seeded random stream.
 #[derive(Clone, Debug)]
 pub struct SimWorld {
     cfg: SimConfig,
+    chances: Chances,
     rng: ChaCha8Rng,
     user_here: bool,
     lighted: bool,
@@ -175,7 +186,14 @@ pub struct SimWorld {
 
 impl SimWorld {
     pub fn new(cfg: SimConfig, seed: u64) -> Self {
+        let chance = |p: f64| Bernoulli::new(p).expect("validated: a probability");
         SimWorld {
+            chances: Chances {
+                user_arrive: chance(cfg.user.arrive_chance),
+                user_leave: chance(cfg.user.leave_chance),
+                agenda_arrive: chance(cfg.agenda.arrive_chance),
+                activity: chance(cfg.agenda.activity_chance),
+            },
             cfg,
             rng: ChaCha8Rng::seed_from_u64(seed),
             user_here: false,
@@ -231,7 +249,7 @@ impl SimWorld {
 
     fn draw_event(&mut self) -> AgendaEvent {
         let a = &self.cfg.agenda;
-        let kind = if self.rng.random_bool(a.activity_chance) {
+        let kind = if self.rng.sample(self.chances.activity) {
             AgendaKind::Activity
         } else {
             AgendaKind::Reminder
@@ -250,6 +268,7 @@ impl SimWorld {
 }
 
 impl World for SimWorld {
+    #[inline]
     fn perceive(&mut self, model: &Model, state: &State, action: Action) -> Perception {
         // Draws happen only where they can matter, in a fixed order, so that a
         // seed and an action sequence fix the whole trajectory.
@@ -266,9 +285,9 @@ impl World for SimWorld {
         }
         if !action_succeeded || action != Action::CallUser {
             self.user_here = if self.user_here {
-                !self.rng.random_bool(self.cfg.user.leave_chance)
+                !self.rng.sample(self.chances.user_leave)
             } else {
-                self.rng.random_bool(self.cfg.user.arrive_chance)
+                self.rng.sample(self.chances.user_arrive)
             };
         }
 
@@ -278,7 +297,7 @@ impl World for SimWorld {
         }
 
         let agenda_arrival = (state.agenda.is_none()
-            && self.rng.random_bool(self.cfg.agenda.arrive_chance))
+            && self.rng.sample(self.chances.agenda_arrive))
         .then(|| self.draw_event());
 
         Perception {

@@ -1,0 +1,183 @@
+//! The command line, run as a user would.
+
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mini-decision"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn assert_clean_failure(o: &Output, needle: &str) {
+    let err = stderr(o);
+    assert!(!o.status.success(), "should fail: {err}");
+    assert!(err.contains(needle), "stderr lacks `{needle}`: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn json_output_has_the_documented_keys() {
+    let o = run(&[
+        "sim",
+        "--episodes",
+        "3",
+        "--max-steps",
+        "200",
+        "--seed",
+        "4",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value =
+        serde_json::from_slice(&o.stdout).expect("stdout is one JSON object");
+    let keys = [
+        "reward",
+        "steps",
+        "physiological_wellbeing",
+        "social_wellbeing",
+        "social_reward",
+    ];
+    let episodes = v["episodes"].as_array().unwrap();
+    assert_eq!(episodes.len(), 3);
+    for e in episodes {
+        let obj = e.as_object().unwrap();
+        let mut got: Vec<_> = obj.keys().map(String::as_str).collect();
+        got.sort();
+        let mut want = keys.to_vec();
+        want.push("end");
+        want.sort();
+        assert_eq!(got, want);
+        let end = e["end"].as_str().unwrap();
+        assert!(end == "survived" || end.ends_with(" deficit"), "{end}");
+        assert!(e["steps"].as_u64().unwrap() <= 200);
+    }
+    let mean = v["mean"].as_object().unwrap();
+    let mut got: Vec<_> = mean.keys().map(String::as_str).collect();
+    got.sort();
+    let mut want = keys.to_vec();
+    want.sort();
+    assert_eq!(got, want);
+    let steps: f64 = episodes
+        .iter()
+        .map(|e| e["steps"].as_f64().unwrap())
+        .sum::<f64>()
+        / 3.0;
+    assert!((mean["steps"].as_f64().unwrap() - steps).abs() < 1e-9);
+}
+
+#[test]
+fn same_arguments_same_output() {
+    let args = [
+        "sim",
+        "--baseline",
+        "random",
+        "--episodes",
+        "2",
+        "--seed",
+        "9",
+        "--json",
+    ];
+    assert_eq!(run(&args).stdout, run(&args).stdout);
+}
+
+#[test]
+fn always_wait_from_ideal_dies_of_entertainment() {
+    let o = run(&[
+        "sim",
+        "--baseline",
+        "always:wait",
+        "--init",
+        "ideal",
+        "--episodes",
+        "1",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(
+        v["episodes"][0]["end"]
+            .as_str()
+            .unwrap()
+            .contains("entertainment deficit")
+    );
+}
+
+#[test]
+fn human_output_has_a_line_per_episode_and_a_summary() {
+    let o = run(&["sim", "--episodes", "4", "--max-steps", "100"]);
+    assert!(o.status.success());
+    let out = String::from_utf8(o.stdout).unwrap();
+    let lines: Vec<_> = out.lines().collect();
+    assert_eq!(lines.len(), 5, "{out}");
+    assert!(lines[..4].iter().all(|l| l.starts_with("episode")));
+    assert!(lines[4].starts_with("heuristic over 4 episodes"));
+}
+
+#[test]
+fn bad_arguments_fail_cleanly() {
+    assert_clean_failure(
+        &run(&["sim", "--baseline", "always:fly"]),
+        "unknown action `fly`",
+    );
+    assert_clean_failure(&run(&["sim", "--baseline", "clever"]), "unknown baseline");
+    assert_clean_failure(
+        &run(&["sim", "--episodes", "0"]),
+        "--episodes must be at least 1",
+    );
+    assert_clean_failure(&run(&["sim", "--max-steps", "x"]), "invalid value");
+    assert_clean_failure(&run(&["sim", "--init", "perfect"]), "invalid value");
+    assert_clean_failure(&run(&["sim", "--nonsense"]), "unexpected argument");
+}
+
+#[test]
+fn bad_config_files_fail_cleanly() {
+    let dir = std::env::temp_dir().join(format!("mini-decision-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = include_str!("../config/model.yaml");
+    let cases = [
+        (
+            "unknown.yaml",
+            model.replace("dark_below: 5.0", "dark_below: 5.0\n  glow: 1"),
+            "unknown field `glow`",
+        ),
+        (
+            "range.yaml",
+            model.replacen("alpha: 2.5e-3", "alpha: 7", 1),
+            "processes.sleep.alpha",
+        ),
+        ("broken.yaml", "processes: [".to_string(), "broken.yaml"),
+    ];
+    for (name, text, needle) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        assert_clean_failure(
+            &run(&["sim", "--model-config", path.to_str().unwrap()]),
+            needle,
+        );
+    }
+    let sim = dir.join("sim.yaml");
+    std::fs::write(&sim, "user: {}\n").unwrap();
+    assert_clean_failure(
+        &run(&["sim", "--sim-config", sim.to_str().unwrap()]),
+        "missing field",
+    );
+    assert_clean_failure(
+        &run(&["sim", "--model-config", "/nonexistent.yaml"]),
+        "cannot read /nonexistent.yaml",
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn config_hash_matches_the_library() {
+    let o = run(&["config-hash"]);
+    let printed = String::from_utf8(o.stdout).unwrap();
+    assert_eq!(
+        printed.trim(),
+        mini_decision::model::ModelConfig::default().sha256()
+    );
+}
