@@ -212,8 +212,8 @@ fn vector_env_matches_scalar_envs_through_autoreset() {
         .enumerate()
         .map(|(i, e)| e.reset(Some(40 + i as u64)))
         .collect();
-    for i in 0..n {
-        assert_eq!(&out.observations[i * 11..(i + 1) * 11], &obs[i]);
+    for (row, o) in out.observations.chunks(11).zip(&obs) {
+        assert_eq!(row, o);
     }
     let mut policy = RandomPolicy::new(9);
     let mut resets = 0;
