@@ -5,6 +5,23 @@
 //!   the robot's sensors in the node);
 //! - [`env`]: the virtual environment, scalar and vectorised;
 //! - [`policy`]: what chooses the action (baselines; learned policies later).
+//!
+//! ```
+//! use mini_decision::env::{Env, EnvOptions};
+//! use mini_decision::policy::{Heuristic, Policy};
+//!
+//! let mut env = Env::with_defaults(EnvOptions::default());
+//! let mut policy = Heuristic::new(env.model());
+//! let mut obs = env.reset(Some(42));
+//! loop {
+//!     let step = env.step(policy.act(&obs)).unwrap();
+//!     obs = step.observation;
+//!     if let Some(episode) = step.info.episode {
+//!         assert!(episode.physiological_wellbeing > 90.0);
+//!         break;
+//!     }
+//! }
+//! ```
 
 pub mod env;
 pub mod eval;
