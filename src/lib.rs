@@ -25,6 +25,7 @@
 
 pub mod env;
 pub mod eval;
+pub mod learn;
 pub mod model;
 pub mod policy;
 pub mod world;

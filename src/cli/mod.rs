@@ -1,6 +1,8 @@
 //! Subcommands and the options they share.
 
+mod policy;
 mod sim;
+mod train;
 
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
@@ -24,6 +26,11 @@ struct Cli {
 enum Command {
     /// Run episodes in the simulated world and print the article's metrics.
     Sim(sim::SimArgs),
+    /// Train one algorithm on the simulated world and export its policy.
+    Train(train::TrainArgs),
+    /// Work with ONNX policy files.
+    #[command(subcommand)]
+    Policy(policy::PolicyCommand),
     /// Print the SHA-256 of the model configuration that policies record.
     ConfigHash(ModelArgs),
 }
@@ -70,6 +77,8 @@ impl SimWorldArgs {
 pub fn run() -> Result<()> {
     match Cli::parse().command {
         Command::Sim(args) => sim::run(&args),
+        Command::Train(args) => train::run(&args),
+        Command::Policy(cmd) => policy::run(&cmd),
         Command::ConfigHash(args) => {
             println!("{}", args.load()?.config_sha256());
             Ok(())

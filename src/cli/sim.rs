@@ -5,15 +5,20 @@ use anyhow::{Result, ensure};
 use clap::{Args, ValueEnum};
 use mini_decision::env::{DEFAULT_MAX_STEPS, End, Env, EnvOptions, EpisodeSummary, MeanSummary};
 use mini_decision::eval::run_episodes;
-use mini_decision::policy::Baseline;
+use mini_decision::policy::onnx::OnnxPolicy;
+use mini_decision::policy::{Baseline, Policy};
 use mini_decision::world::sim::Init;
 use serde::Serialize;
+use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct SimArgs {
-    /// The policy: random, heuristic or always:<action> (e.g. always:wait).
-    #[arg(long, default_value = "heuristic", value_parser = parse_baseline)]
-    baseline: Baseline,
+    /// A baseline policy: random, heuristic or always:<action> (e.g. always:wait).
+    #[arg(long, value_parser = parse_baseline, conflicts_with = "policy")]
+    baseline: Option<Baseline>,
+    /// An ONNX policy file (contract state11-action10/v1).
+    #[arg(long, value_name = "FILE")]
+    policy: Option<PathBuf>,
     #[arg(long, default_value_t = 10)]
     episodes: u32,
     #[arg(long, default_value_t = DEFAULT_MAX_STEPS)]
@@ -60,7 +65,17 @@ pub fn run(args: &SimArgs) -> Result<()> {
         InitArg::Random => Init::Random,
         InitArg::Ideal => Init::Ideal,
     };
-    let mut policy = args.baseline.build(&model, args.seed);
+    let mut policy: Box<dyn Policy + Send> = match (&args.policy, args.baseline) {
+        (Some(path), _) => {
+            let p = OnnxPolicy::load(path)?;
+            if let Some(w) = p.model_mismatch(&model) {
+                eprintln!("warning: {w}");
+            }
+            Box::new(p)
+        }
+        (None, Some(b)) => b.build(&model, args.seed),
+        (None, None) => Baseline::Heuristic.build(&model, args.seed),
+    };
     let options = EnvOptions {
         max_steps: args.max_steps,
         init,

@@ -1,11 +1,24 @@
 //! Policies: what chooses the action from an observation.
 
 mod baselines;
+pub mod export;
+pub mod onnx;
 
 pub use baselines::{Always, Heuristic, RandomPolicy};
 
 use crate::model::{Action, Model, Observation};
 use std::str::FromStr;
+
+/// The index of the largest value, the first on ties (the greedy action).
+pub fn greedy(values: &[f32]) -> usize {
+    let mut best = 0;
+    for (i, &v) in values.iter().enumerate() {
+        if v > values[best] {
+            best = i;
+        }
+    }
+    best
+}
 
 /// Chooses an action from the 11-variable observation, as a policy file does.
 pub trait Policy {

@@ -1,0 +1,22 @@
+# DQN (Mnih et al. 2015).
+# Table 5 of the article: lr 0.001, gamma 0.99, 3 hidden layers of 24,
+# memory 40000, target model update 0.01 (a Polyak factor, the Keras-RL
+# convention), batch 64. The rest is not in the article: values from
+# CleanRL / Stable-Baselines3 for DQN on small tasks.
+learning_rate: 1.0e-3
+adam_eps: 1.0e-8
+gamma: 0.99
+hidden: [24, 24, 24]
+memory: 40000
+batch_size: 64
+target_update: 0.01
+n_step: 1
+distributional: null
+noisy: null
+prioritized: null
+epsilon: { start: 1.0, end: 0.02, steps: 30000 }
+learning_starts: 1000
+train_every: 1
+max_grad_norm: 10.0
+double: false
+dueling: false

@@ -1,0 +1,120 @@
+//! Hyperparameters of the value-based algorithms, one preset file each in
+//! `config/algorithms/<algo>.yaml`.
+
+use super::schedule::Linear;
+use crate::model::config::{ConfigError, parse_yaml, read_file};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The categorical return distribution.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Distributional {
+    pub atoms: usize,
+    pub v_min: f32,
+    pub v_max: f32,
+}
+
+/// Proportional prioritized replay.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Prioritized {
+    pub alpha: f64,
+    /// Importance-sampling exponent, annealed over environment steps.
+    pub beta: Linear,
+    pub eps: f64,
+}
+
+/// Everything a value-based run needs, in one visible place.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ValueHyper {
+    /// Adam's learning rate, the one used.
+    pub learning_rate: f64,
+    /// Table 5's value, kept for the record when it differs (see the preset).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub article_learning_rate: Option<f64>,
+    pub adam_eps: f64,
+    pub gamma: f64,
+    pub hidden: Vec<usize>,
+    /// Replay capacity (Table 5's memory limit).
+    pub memory: usize,
+    pub batch_size: usize,
+    /// Below 1: Polyak factor applied after every update; 1 or more: hard
+    /// copy every that many updates (the Keras-RL convention of Table 5).
+    pub target_update: f64,
+    pub n_step: usize,
+    pub double: bool,
+    pub dueling: bool,
+    /// Categorical distribution over returns (C51); none for scalar Q.
+    pub distributional: Option<Distributional>,
+    /// Noisy-net sigma0; exploration then comes from the noise alone.
+    pub noisy: Option<f32>,
+    pub prioritized: Option<Prioritized>,
+    /// Epsilon-greedy exploration over environment steps (on top of the
+    /// noise with noisy nets).
+    pub epsilon: Linear,
+    /// Environment steps of experience before the first update.
+    pub learning_starts: u64,
+    /// One update every this many environment steps.
+    pub train_every: u64,
+    /// Gradient norm clip.
+    pub max_grad_norm: f32,
+}
+
+impl ValueHyper {
+    pub fn from_yaml(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let h: ValueHyper = parse_yaml(text, origin)?;
+        h.validate()
+            .map_err(|(key, message)| ConfigError::Invalid {
+                origin: origin.into(),
+                key,
+                message,
+            })?;
+        Ok(h)
+    }
+
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        Self::from_yaml(&read_file(path)?, &path.display().to_string())
+    }
+
+    fn validate(&self) -> Result<(), (String, String)> {
+        let mut c = crate::model::config::Checks::default();
+        c.range("learning_rate", self.learning_rate, 1e-9, 10.0);
+        c.range("adam_eps", self.adam_eps, 1e-12, 1.0);
+        c.range("gamma", self.gamma, 0.0, 1.0);
+        c.range("target_update", self.target_update, 1e-6, 1e9);
+        c.range("max_grad_norm", f64::from(self.max_grad_norm), 1e-6, 1e9);
+        if self.hidden.is_empty() || self.hidden.contains(&0) {
+            c.fail(
+                "hidden",
+                "needs at least one layer, each with at least one unit".into(),
+            );
+        }
+        if self.batch_size == 0 || self.memory < self.batch_size {
+            c.fail(
+                "memory",
+                "must hold at least one batch (batch_size >= 1)".into(),
+            );
+        }
+        if self.n_step == 0 {
+            c.fail("n_step", "must be at least 1".into());
+        }
+        if self.train_every == 0 {
+            c.fail("train_every", "must be at least 1".into());
+        }
+        if let Some(d) = &self.distributional
+            && (d.atoms < 2 || d.v_min.partial_cmp(&d.v_max) != Some(std::cmp::Ordering::Less))
+        {
+            c.fail(
+                "distributional",
+                "needs atoms >= 2 and v_max > v_min".into(),
+            );
+        }
+        if let Some(p) = &self.prioritized {
+            c.range("prioritized.alpha", p.alpha, 0.0, 1.0);
+            c.range("prioritized.eps", p.eps, 1e-12, 1.0);
+        }
+        c.first_failure.map_or(Ok(()), Err)
+    }
+}

@@ -1,0 +1,13 @@
+//! Learning: the article's algorithms trained in Rust on CPU.
+
+pub mod algo;
+pub mod cartpole;
+pub mod distributional;
+pub mod hyper;
+pub mod nets;
+pub mod offpolicy;
+pub mod replay;
+pub mod run;
+pub mod schedule;
+pub mod task;
+pub mod value;

@@ -1,0 +1,79 @@
+//! What a learner trains on: Mini's environment, or CartPole to validate
+//! the algorithms against public results.
+
+use crate::env::{Env, EpisodeSummary};
+use crate::model::{Action, OBS_SIZE};
+
+/// One step of a task.
+#[derive(Clone, Debug)]
+pub struct TaskStep {
+    pub obs: Vec<f32>,
+    pub reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+    /// Mini's metrics, on the last step of an episode.
+    pub metrics: Option<EpisodeSummary>,
+}
+
+/// An episodic task with a vector observation and discrete actions.
+pub trait Task {
+    fn obs_dim(&self) -> usize;
+    fn n_actions(&self) -> usize;
+    /// The fixed input normalisation `(x - shift) * scale`, applied inside
+    /// the network (and so inside every exported policy).
+    fn normalisation(&self) -> (Vec<f32>, Vec<f32>);
+    fn reset(&mut self, seed: Option<u64>) -> Vec<f32>;
+    fn step(&mut self, action: usize) -> TaskStep;
+}
+
+/// Mini's virtual environment as a [`Task`].
+pub struct MiniTask(pub Env);
+
+/// Raw observation units to about [0, 1]: motivations /100, agenda kind /2,
+/// priority /3.
+pub const MINI_SCALE: [f32; OBS_SIZE] = [
+    0.01,
+    0.01,
+    0.01,
+    0.01,
+    0.01,
+    0.01,
+    0.01,
+    1.0,
+    1.0,
+    0.5,
+    1.0 / 3.0,
+];
+
+impl Task for MiniTask {
+    fn obs_dim(&self) -> usize {
+        OBS_SIZE
+    }
+
+    fn n_actions(&self) -> usize {
+        Action::COUNT
+    }
+
+    fn normalisation(&self) -> (Vec<f32>, Vec<f32>) {
+        (vec![0.0; OBS_SIZE], MINI_SCALE.to_vec())
+    }
+
+    fn reset(&mut self, seed: Option<u64>) -> Vec<f32> {
+        self.0.reset(seed).to_vec()
+    }
+
+    fn step(&mut self, action: usize) -> TaskStep {
+        let action = Action::from_index(action).expect("the learner picks one of the ten actions");
+        let s = self
+            .0
+            .step(action)
+            .expect("the learner resets finished episodes");
+        TaskStep {
+            obs: s.observation.to_vec(),
+            reward: s.reward,
+            terminated: s.terminated,
+            truncated: s.truncated,
+            metrics: s.info.episode,
+        }
+    }
+}

@@ -1,0 +1,280 @@
+//! The value-based learners: DQN (Mnih et al. 2015), Double DQN (van Hasselt
+//! et al. 2016), Dueling DQN (Wang et al. 2016), C51 (Bellemare et al. 2017)
+//! and Rainbow (Hessel et al. 2018).
+//!
+//! Rainbow *is* DQN with six components switched on, so one learner carries
+//! them all and the preset says which are on: double (target action chosen
+//! by the online net), dueling (V + A - mean A), distributional (C51's
+//! categorical returns and cross-entropy loss), noisy nets (exploration by
+//! learned noise), prioritized replay and n-step returns (handled by the
+//! replay side, see `replay.rs`). The update reads top to bottom:
+//! next-state targets on the host, then the loss on the online net.
+
+use super::distributional::Support;
+use super::hyper::ValueHyper;
+use super::nets::{Noise, QNet, QNetSpec, tensor2, to_vec};
+use super::replay::Batch;
+use crate::policy::greedy as argmax;
+use burn::grad_clipping::GradientClippingConfig;
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::tensor::activation::log_softmax;
+use burn::tensor::{Device, Int, Tensor, TensorData};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// What one update measured.
+#[derive(Clone, Debug, Default)]
+pub struct UpdateStats {
+    pub loss: f32,
+    /// New priorities for the sampled transitions (|TD error| or the
+    /// distributional cross-entropy).
+    pub errors: Vec<f32>,
+}
+
+pub struct ValueLearner {
+    hp: ValueHyper,
+    /// The device with autodiff, where the online net trains.
+    train_dev: Device,
+    /// The plain device, for the target and acting copies.
+    dev: Device,
+    online: QNet,
+    target: QNet,
+    /// A gradient-free copy of `online`, refreshed after every update.
+    actor: QNet,
+    optim: ModuleOptimizer,
+    support: Option<Support>,
+    /// The online net's current noise (noisy nets only).
+    noise: Option<Noise>,
+    rng: ChaCha8Rng,
+    updates: u64,
+    inputs: usize,
+}
+
+impl ValueLearner {
+    pub fn new(hp: &ValueHyper, inputs: usize, actions: usize, seed: u64) -> Self {
+        let dev = Device::flex();
+        let train_dev = dev.clone().autodiff();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(2);
+        let spec = QNetSpec {
+            inputs,
+            hidden: hp.hidden.clone(),
+            actions,
+            atoms: hp.distributional.as_ref().map_or(1, |d| d.atoms),
+            dueling: hp.dueling,
+            noisy: hp.noisy,
+        };
+        let online = QNet::new(&spec, &mut rng, &train_dev);
+        let actor = online.valid();
+        let optim = AdamConfig::new()
+            .with_epsilon(hp.adam_eps as f32)
+            .with_grad_clipping(Some(GradientClippingConfig::Norm(hp.max_grad_norm)))
+            .init();
+        let noise = online.is_noisy().then(|| online.sample_noise(&mut rng));
+        ValueLearner {
+            support: hp
+                .distributional
+                .as_ref()
+                .map(|d| Support::new(d.v_min, d.v_max, d.atoms)),
+            target: online.valid(),
+            actor,
+            online,
+            optim,
+            noise,
+            rng,
+            updates: 0,
+            inputs,
+            hp: hp.clone(),
+            train_dev,
+            dev,
+        }
+    }
+
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    pub fn support(&self) -> Option<&Support> {
+        self.support.as_ref()
+    }
+
+    /// The trained network, noise-free (for export and evaluation).
+    pub fn network(&self) -> &QNet {
+        &self.actor
+    }
+
+    /// Expected action values `[n, actions]` of `obs` (normalised, row-major),
+    /// without noise: what an exported policy computes.
+    pub fn q_values(&self, obs: &[f32]) -> Vec<f32> {
+        let n = obs.len() / self.inputs;
+        expected_values(
+            &self.actor,
+            None,
+            self.support.as_ref(),
+            tensor2(obs, n, self.inputs, &self.dev),
+        )
+    }
+
+    /// The behaviour policy: epsilon-greedy on the (noisy, with noisy nets)
+    /// action values.
+    pub fn act(&mut self, obs: &[f32], epsilon: f64) -> usize {
+        let actions = self.actor.actions();
+        if self.rng.random_bool(epsilon.clamp(0.0, 1.0)) {
+            return self.rng.random_range(0..actions);
+        }
+        let x = tensor2(obs, 1, self.inputs, &self.dev);
+        argmax(&expected_values(
+            &self.actor,
+            self.noise.as_ref(),
+            self.support.as_ref(),
+            x,
+        ))
+    }
+
+    /// One gradient step on a sampled batch.
+    pub fn update(&mut self, batch: &Batch) -> UpdateStats {
+        let b = batch.len();
+        let actions = self.online.actions();
+        let atoms = self.online.atoms();
+        // Fresh noise for this step, online and target alike.
+        let target_noise = self
+            .noise
+            .as_ref()
+            .map(|_| self.target.sample_noise(&mut self.rng));
+        if self.noise.is_some() {
+            self.noise = Some(self.online.sample_noise(&mut self.rng));
+        }
+
+        // 1. The action to bootstrap from: argmax of the online net (double)
+        //    or of the target net, on the next states.
+        let next = tensor2(&batch.next_obs, b, self.inputs, &self.dev);
+        let target_logits = to_vec(self.target.forward(next.clone(), target_noise.as_ref()));
+        let target_q = expected_values_from(&target_logits, b, actions, self.support.as_ref());
+        let chooser_q = if self.hp.double {
+            expected_values(
+                &self.actor,
+                self.noise.as_ref(),
+                self.support.as_ref(),
+                next,
+            )
+        } else {
+            target_q.clone()
+        };
+        let next_actions: Vec<usize> = chooser_q.chunks(actions).map(argmax).collect();
+
+        // 2. The target: r + gamma^n Q'(s', a*), or its projected distribution.
+        let target: Vec<f32> = match &self.support {
+            None => (0..b)
+                .map(|i| {
+                    batch.rewards[i] + batch.discounts[i] * target_q[i * actions + next_actions[i]]
+                })
+                .collect(),
+            Some(support) => {
+                let mut m = vec![0.0; b * atoms];
+                for i in 0..b {
+                    let row = &target_logits[(i * actions + next_actions[i]) * atoms..][..atoms];
+                    let p = softmax(row);
+                    support.project(
+                        batch.rewards[i],
+                        batch.discounts[i],
+                        &p,
+                        &mut m[i * atoms..(i + 1) * atoms],
+                    );
+                }
+                m
+            }
+        };
+
+        // 3. The loss on the chosen actions, weighted for prioritized replay.
+        let obs = tensor2(&batch.obs, b, self.inputs, &self.train_dev);
+        let logits = self.online.forward(obs, self.noise.as_ref());
+        let index: Vec<i64> = batch
+            .actions
+            .iter()
+            .flat_map(|&a| std::iter::repeat_n(a as i64, atoms))
+            .collect();
+        let index =
+            Tensor::<3, Int>::from_data(TensorData::new(index, [b, 1, atoms]), &self.train_dev);
+        let chosen = logits.gather(1, index).reshape([b, atoms]);
+        let weights =
+            Tensor::<1>::from_data(TensorData::new(batch.weights.clone(), [b]), &self.train_dev);
+        let target = tensor2(&target, b, atoms, &self.train_dev);
+        let per_sample: Tensor<1> = match self.support {
+            None => {
+                // Huber loss with delta 1: 0.5 q^2 + (|td| - q), q = min(|td|, 1).
+                let abs = (chosen - target).reshape([b]).abs();
+                let quad = abs.clone().clamp_max(1.0);
+                let linear = abs - quad.clone();
+                quad.clone().mul(quad).mul_scalar(0.5) + linear
+            }
+            Some(_) => (target * log_softmax(chosen, 1))
+                .sum_dim(1)
+                .reshape([b])
+                .neg(),
+        };
+        let errors = to_vec(per_sample.clone().detach());
+        let loss = (per_sample * weights).mean();
+        let loss_value = to_vec(loss.clone().detach())[0];
+        let grads = GradientsParams::from_grads(loss.backward(), &self.online);
+        self.online = self
+            .optim
+            .step(self.hp.learning_rate, self.online.clone(), grads);
+        self.actor = self.online.valid();
+
+        // 4. The target network: Polyak averaging or a periodic hard copy.
+        self.updates += 1;
+        let tu = self.hp.target_update;
+        if tu < 1.0 {
+            let target = std::mem::replace(&mut self.target, self.actor.clone());
+            self.target = target.soft_update(&self.actor, tu as f32);
+        } else if self.updates % (tu as u64) == 0 {
+            self.target = self.actor.clone();
+        }
+        UpdateStats {
+            loss: loss_value,
+            errors,
+        }
+    }
+}
+
+/// Expected values per action from a net's output `[n, actions, atoms]`.
+fn expected_values(
+    net: &QNet,
+    noise: Option<&Noise>,
+    support: Option<&Support>,
+    x: Tensor<2>,
+) -> Vec<f32> {
+    let n = x.dims()[0];
+    expected_values_from(&to_vec(net.forward(x, noise)), n, net.actions(), support)
+}
+
+fn expected_values_from(
+    out: &[f32],
+    n: usize,
+    actions: usize,
+    support: Option<&Support>,
+) -> Vec<f32> {
+    match support {
+        None => out.to_vec(),
+        Some(s) => {
+            let z = s.len();
+            (0..n * actions)
+                .map(|k| {
+                    let p = softmax(&out[k * z..(k + 1) * z]);
+                    p.iter()
+                        .zip(&s.atoms)
+                        .map(|(p, v)| f64::from(*p) * f64::from(*v))
+                        .sum::<f64>() as f32
+                })
+                .collect()
+        }
+    }
+}
+
+pub fn softmax(x: &[f32]) -> Vec<f32> {
+    let m = x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let e: Vec<f32> = x.iter().map(|v| (v - m).exp()).collect();
+    let s: f32 = e.iter().sum();
+    e.into_iter().map(|v| v / s).collect()
+}

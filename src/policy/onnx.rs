@@ -1,0 +1,342 @@
+//! The policy runtime: ONNX policy files run with tract, validated against
+//! contract `state11-action10/v1` before anything uses them.
+
+use super::Policy;
+use super::export::{CONTRACT, INPUT, OUTPUT};
+use crate::model::{Action, Model, OBS_SIZE, Observation};
+use prost::Message;
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use tract_onnx::pb::{
+    self, tensor_proto::DataType, tensor_shape_proto::dimension::Value as Dim, type_proto,
+};
+use tract_onnx::prelude::{
+    Datum, Framework, InferenceFact, InferenceModelExt, IntoRunnable, IntoTensor, TValue, Tensor,
+    TypedRunnableModel, tvec,
+};
+
+const ACTIONS: usize = Action::COUNT;
+const CONTRACT_KEY: &str = "mini_decision.contract";
+const HASH_KEY: &str = "mini_decision.model_config_sha256";
+
+/// Why a policy file cannot be used. The message names the file.
+#[derive(Debug, thiserror::Error)]
+#[error("policy {origin}: {problem}")]
+pub struct PolicyError {
+    pub origin: String,
+    pub problem: String,
+}
+
+/// A validated ONNX policy, ready to run.
+pub struct OnnxPolicy {
+    origin: String,
+    id: String,
+    metadata: BTreeMap<String, String>,
+    single: Arc<TypedRunnableModel>,
+    batched: Arc<TypedRunnableModel>,
+    faults: u64,
+}
+
+impl std::fmt::Debug for OnnxPolicy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("OnnxPolicy")
+            .field("origin", &self.origin)
+            .field("id", &self.id)
+            .finish()
+    }
+}
+
+/// States every policy must answer with finite values: the ideal state,
+/// every motivation at its maximum, and a busy mixed one.
+pub fn probe_states() -> Vec<(&'static str, Observation)> {
+    vec![
+        ("ideal", [0.0; OBS_SIZE]),
+        (
+            "all needs at 100, dark, alone",
+            [
+                100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 0.0, 0.0, 0.0, 0.0,
+            ],
+        ),
+        (
+            "sleepy in the dark",
+            [80.0, 10.0, 10.0, 5.0, 5.0, 0.0, 20.0, 0.0, 0.0, 0.0, 0.0],
+        ),
+        (
+            "bored, user present",
+            [5.0, 70.0, 20.0, 30.0, 10.0, 5.0, 10.0, 1.0, 1.0, 0.0, 0.0],
+        ),
+        (
+            "bored, alone",
+            [5.0, 70.0, 20.0, 30.0, 10.0, 5.0, 10.0, 1.0, 0.0, 0.0, 0.0],
+        ),
+        (
+            "reminder pending, user present",
+            [10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 1.0, 1.0, 2.0, 3.0],
+        ),
+        (
+            "tired",
+            [5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 60.0, 1.0, 0.0, 0.0, 0.0],
+        ),
+    ]
+}
+
+fn check_io(v: &pb::ValueInfoProto, want_name: &str, width: usize) -> Result<(), String> {
+    if v.name != want_name {
+        return Err(format!("expected {want_name:?}, found {:?}", v.name));
+    }
+    let Some(type_proto::Value::TensorType(t)) = v.r#type.as_ref().and_then(|t| t.value.as_ref())
+    else {
+        return Err(format!("{want_name} is not a tensor"));
+    };
+    if t.elem_type != DataType::Float as i32 {
+        return Err(format!(
+            "{want_name} must be float32, found element type {}",
+            t.elem_type
+        ));
+    }
+    let dims: Vec<Option<i64>> = t
+        .shape
+        .as_ref()
+        .map(|s| {
+            s.dim
+                .iter()
+                .map(|d| match d.value {
+                    Some(Dim::DimValue(v)) => Some(v),
+                    _ => None,
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    match dims.as_slice() {
+        [_, Some(w)] if *w == width as i64 => Ok(()),
+        [_, None] => Ok(()),
+        other => Err(format!(
+            "{want_name} must have shape [N, {width}], found {}",
+            format_dims(other)
+        )),
+    }
+}
+
+fn format_dims(d: &[Option<i64>]) -> String {
+    let parts: Vec<String> = d
+        .iter()
+        .map(|x| x.map_or("?".into(), |v| v.to_string()))
+        .collect();
+    format!("[{}]", parts.join(", "))
+}
+
+impl OnnxPolicy {
+    pub fn load(path: &Path) -> Result<Self, PolicyError> {
+        let origin = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|e| PolicyError {
+            origin: origin.clone(),
+            problem: format!("cannot read: {e}"),
+        })?;
+        Self::from_bytes(&bytes, &origin)
+    }
+
+    pub fn from_bytes(bytes: &[u8], origin: &str) -> Result<Self, PolicyError> {
+        let fail = |problem: String| PolicyError {
+            origin: origin.to_string(),
+            problem,
+        };
+        if bytes.is_empty() {
+            return Err(fail("the file is empty".into()));
+        }
+        let proto =
+            pb::ModelProto::decode(bytes).map_err(|e| fail(format!("not an ONNX model ({e})")))?;
+        let metadata: BTreeMap<String, String> = proto
+            .metadata_props
+            .iter()
+            .map(|p| (p.key.clone(), p.value.clone()))
+            .collect();
+        match metadata.get(CONTRACT_KEY) {
+            Some(c) if c == CONTRACT => {}
+            Some(c) => {
+                return Err(fail(format!(
+                    "contract {c:?}, this program runs {CONTRACT:?}"
+                )));
+            }
+            None => {
+                return Err(fail(format!(
+                    "no {CONTRACT_KEY} metadata: not a mini-decision policy ({CONTRACT})"
+                )));
+            }
+        }
+        let graph = proto
+            .graph
+            .as_ref()
+            .ok_or_else(|| fail("the model has no graph".into()))?;
+        let initialisers: Vec<&str> = graph.initializer.iter().map(|t| t.name.as_str()).collect();
+        let inputs: Vec<&pb::ValueInfoProto> = graph
+            .input
+            .iter()
+            .filter(|i| !initialisers.contains(&i.name.as_str()))
+            .collect();
+        let [input] = inputs.as_slice() else {
+            return Err(fail(format!(
+                "needs exactly one input ({INPUT}), found {}",
+                inputs.len()
+            )));
+        };
+        check_io(input, INPUT, OBS_SIZE).map_err(|e| fail(format!("input: {e}")))?;
+        let [output] = graph.output.as_slice() else {
+            return Err(fail(format!(
+                "needs exactly one output ({OUTPUT}), found {}",
+                graph.output.len()
+            )));
+        };
+        check_io(output, OUTPUT, ACTIONS).map_err(|e| fail(format!("output: {e}")))?;
+
+        let plan = |batch: Option<usize>| -> Result<Arc<TypedRunnableModel>, PolicyError> {
+            let mut model = tract_onnx::onnx()
+                .model_for_proto_model(&proto)
+                .map_err(|e| fail(format!("tract cannot load the graph: {e:#}")))?;
+            if let Some(n) = batch {
+                model = model
+                    .with_input_fact(
+                        0,
+                        InferenceFact::dt_shape(f32::datum_type(), tvec!(n, OBS_SIZE)),
+                    )
+                    .map_err(|e| fail(format!("{e:#}")))?;
+            }
+            model
+                .into_optimized()
+                .and_then(|m| m.into_runnable())
+                .map_err(|e| fail(format!("tract cannot run the graph: {e:#}")))
+        };
+        let policy = OnnxPolicy {
+            id: Sha256::digest(bytes)
+                .iter()
+                .take(6)
+                .map(|b| format!("{b:02x}"))
+                .collect(),
+            origin: origin.to_string(),
+            metadata,
+            single: plan(Some(1))?,
+            batched: plan(None)?,
+            faults: 0,
+        };
+        for (name, state) in probe_states() {
+            let v = policy
+                .action_values(&state)
+                .map_err(|e| fail(format!("probe state {name:?}: {}", e.problem)))?;
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(fail(format!(
+                    "probe state {name:?} gives non-finite action values {v:?}"
+                )));
+            }
+        }
+        Ok(policy)
+    }
+
+    /// First 12 hex digits of the file's SHA-256: names the policy in logs.
+    pub fn id(&self) -> &str {
+        &self.id
+    }
+
+    pub fn origin(&self) -> &str {
+        &self.origin
+    }
+
+    /// `mini_decision.*` and other metadata properties.
+    pub fn metadata(&self) -> &BTreeMap<String, String> {
+        &self.metadata
+    }
+
+    /// A warning when the policy was trained against another model
+    /// configuration than `model`'s.
+    pub fn model_mismatch(&self, model: &Model) -> Option<String> {
+        match self.metadata.get(HASH_KEY) {
+            Some(h) if h == model.config_sha256() => None,
+            Some(h) => Some(format!(
+                "policy {} was trained against model configuration {h}, this model is {}",
+                self.origin,
+                model.config_sha256()
+            )),
+            None => Some(format!(
+                "policy {} does not record its model configuration",
+                self.origin
+            )),
+        }
+    }
+
+    /// Inference failures and non-finite outputs met by [`Policy::act`].
+    pub fn faults(&self) -> u64 {
+        self.faults
+    }
+
+    pub fn action_values(&self, obs: &Observation) -> Result<[f32; ACTIONS], PolicyError> {
+        let out = self.run(&self.single, obs, 1)?;
+        let mut v = [0.0; ACTIONS];
+        v.copy_from_slice(&out);
+        Ok(v)
+    }
+
+    /// Action values of `n` states (row-major `[n, 11]` in, `[n, 10]` out).
+    pub fn action_values_batch(&self, obs: &[f32]) -> Result<Vec<f32>, PolicyError> {
+        let n = obs.len() / OBS_SIZE;
+        self.run(&self.batched, obs, n)
+    }
+
+    fn run(
+        &self,
+        plan: &Arc<TypedRunnableModel>,
+        obs: &[f32],
+        n: usize,
+    ) -> Result<Vec<f32>, PolicyError> {
+        let fail = |problem: String| PolicyError {
+            origin: self.origin.clone(),
+            problem,
+        };
+        let input: Tensor =
+            tract_onnx::prelude::tract_ndarray::Array2::from_shape_vec((n, OBS_SIZE), obs.to_vec())
+                .map_err(|e| fail(format!("bad input: {e}")))?
+                .into_tensor();
+        let out = plan
+            .run(tvec!(TValue::from(input)))
+            .map_err(|e| fail(format!("inference failed: {e:#}")))?;
+        let view = out[0]
+            .to_plain_array_view::<f32>()
+            .map_err(|e| fail(format!("output: {e:#}")))?;
+        if view.shape() != [n, ACTIONS] {
+            return Err(fail(format!(
+                "output shape {:?}, expected [{n}, {ACTIONS}]",
+                view.shape()
+            )));
+        }
+        Ok(view.iter().copied().collect())
+    }
+}
+
+impl Policy for OnnxPolicy {
+    /// The greedy action. A failed inference or non-finite values (which
+    /// validation makes unlikely) count as a fault and choose `wait`, the
+    /// action that needs nothing and harms least.
+    fn act(&mut self, obs: &Observation) -> Action {
+        match self.action_values(obs) {
+            Ok(v) if v.iter().all(|x| x.is_finite()) => Action::ALL[super::greedy(&v)],
+            _ => {
+                self.faults += 1;
+                Action::Wait
+            }
+        }
+    }
+
+    fn describe(&self) -> String {
+        let algo = self
+            .metadata
+            .get("mini_decision.algorithm")
+            .map_or("onnx", String::as_str);
+        format!("{algo} policy {} ({})", self.id, self.origin)
+    }
+}
+
+/// The shipped default policy, relative to the repository root.
+pub fn default_policy_path() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("models")
+        .join("rainbow.onnx")
+}

@@ -1,0 +1,168 @@
+//! Fast learning tests with known answers: every value-based algorithm on a
+//! small corridor whose optimal policy and values are known exactly.
+
+use mini_decision::learn::algo::Algo;
+use mini_decision::learn::hyper::ValueHyper;
+use mini_decision::learn::offpolicy::{Budget, train_value};
+use mini_decision::learn::schedule::Linear;
+use mini_decision::learn::task::{Task, TaskStep};
+use std::sync::atomic::AtomicBool;
+
+/// Positions 0..LEN on a line, start at 0. `right` moves on and pays 1 on
+/// reaching the end (which terminates); `left` ends the episode at once
+/// with 0.1. With gamma 0.9, Q*(s, right) = 0.9^(LEN-2-s) and
+/// Q*(s, left) = 0.1: going right is optimal everywhere.
+struct Corridor {
+    pos: usize,
+    steps: u32,
+}
+
+const LEN: usize = 4;
+
+impl Corridor {
+    fn obs(&self) -> Vec<f32> {
+        (0..LEN)
+            .map(|i| if i == self.pos { 1.0 } else { 0.0 })
+            .collect()
+    }
+}
+
+impl Task for Corridor {
+    fn obs_dim(&self) -> usize {
+        LEN
+    }
+    fn n_actions(&self) -> usize {
+        2
+    }
+    fn normalisation(&self) -> (Vec<f32>, Vec<f32>) {
+        (vec![0.0; LEN], vec![1.0; LEN])
+    }
+    fn reset(&mut self, _seed: Option<u64>) -> Vec<f32> {
+        self.pos = 0;
+        self.steps = 0;
+        self.obs()
+    }
+    fn step(&mut self, action: usize) -> TaskStep {
+        self.steps += 1;
+        let (reward, terminated) = if action == 0 {
+            (0.1, true)
+        } else {
+            self.pos += 1;
+            if self.pos == LEN - 1 {
+                (1.0, true)
+            } else {
+                (0.0, false)
+            }
+        };
+        TaskStep {
+            obs: self.obs(),
+            reward,
+            terminated,
+            truncated: !terminated && self.steps >= 50,
+            metrics: None,
+        }
+    }
+}
+
+/// The preset, scaled down to the corridor.
+fn small(algo: Algo) -> ValueHyper {
+    let mut h = algo.preset();
+    h.gamma = 0.9;
+    h.hidden = vec![32, 32];
+    h.memory = 5000;
+    h.batch_size = 32;
+    h.learning_starts = 200;
+    h.train_every = 1;
+    h.learning_rate = 1e-3;
+    if h.target_update >= 1.0 {
+        h.target_update = 50.0;
+    }
+    if let Some(d) = &mut h.distributional {
+        d.v_min = -2.0;
+        d.v_max = 2.0;
+    }
+    h.epsilon = Linear {
+        start: 1.0,
+        end: 0.05,
+        steps: 1000,
+    };
+    if let Some(p) = &mut h.prioritized {
+        p.beta.steps = 3000;
+    }
+    h
+}
+
+fn learns_the_corridor(algo: Algo) {
+    let hp = small(algo);
+    let mut task = Corridor { pos: 0, steps: 0 };
+    let stop = AtomicBool::new(false);
+    let budget = Budget {
+        episodes: None,
+        env_steps: Some(4000),
+    };
+    let learner = train_value(&mut task, &hp, 1, budget, &stop, |_| {});
+    for s in 0..LEN - 1 {
+        let mut obs = vec![0.0; LEN];
+        obs[s] = 1.0;
+        let q = learner.q_values(&obs);
+        let want_right = 0.9f32.powi((LEN - 2 - s) as i32);
+        assert!(q[1] > q[0], "{algo}: position {s} prefers left: {q:?}");
+        // With n-step returns the n-step target is exact here (no
+        // exploration in the target), so every variant converges to Q*.
+        assert!(
+            (q[1] - want_right).abs() < 0.15,
+            "{algo}: Q({s}, right) = {}, want {want_right}",
+            q[1]
+        );
+        assert!(
+            (q[0] - 0.1).abs() < 0.15,
+            "{algo}: Q({s}, left) = {}, want 0.1",
+            q[0]
+        );
+    }
+}
+
+#[test]
+fn dqn_learns_the_corridor() {
+    learns_the_corridor(Algo::Dqn);
+}
+
+#[test]
+fn ddqn_learns_the_corridor() {
+    learns_the_corridor(Algo::Ddqn);
+}
+
+#[test]
+fn dueldqn_learns_the_corridor() {
+    learns_the_corridor(Algo::DuelDqn);
+}
+
+#[test]
+fn duelddqn_learns_the_corridor() {
+    learns_the_corridor(Algo::DuelDdqn);
+}
+
+#[test]
+fn c51_learns_the_corridor() {
+    learns_the_corridor(Algo::C51);
+}
+
+#[test]
+fn rainbow_learns_the_corridor() {
+    learns_the_corridor(Algo::Rainbow);
+}
+
+#[test]
+fn same_seed_same_learning() {
+    let run = || {
+        let mut task = Corridor { pos: 0, steps: 0 };
+        let stop = AtomicBool::new(false);
+        let budget = Budget {
+            episodes: None,
+            env_steps: Some(600),
+        };
+        let learner = train_value(&mut task, &small(Algo::Rainbow), 5, budget, &stop, |_| {});
+        learner.q_values(&[1.0, 0.0, 0.0, 0.0])
+    };
+    assert_eq!(run(), run());
+}

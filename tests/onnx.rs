@@ -1,0 +1,186 @@
+//! ONNX export and the policy runtime: tract runs what the trainer computes,
+//! and every malformed file is refused with a clear reason.
+
+use mini_decision::learn::algo::Algo;
+use mini_decision::learn::task::MINI_SCALE;
+use mini_decision::learn::value::ValueLearner;
+use mini_decision::model::OBS_SIZE;
+use mini_decision::policy::export::PolicyGraph;
+use mini_decision::policy::onnx::OnnxPolicy;
+use prost::Message;
+use rand::{RngExt, SeedableRng};
+use tract_onnx::pb;
+
+fn learner(algo: Algo) -> ValueLearner {
+    ValueLearner::new(&algo.preset(), OBS_SIZE, 10, 3)
+}
+
+fn graph(l: &ValueLearner) -> PolicyGraph {
+    l.network().to_graph(
+        &[0.0; OBS_SIZE],
+        &MINI_SCALE,
+        l.support().map(|s| s.atoms.as_slice()),
+    )
+}
+
+fn export(l: &ValueLearner) -> Vec<u8> {
+    graph(l).to_onnx(&[
+        ("algorithm", "test".into()),
+        ("model_config_sha256", "x".into()),
+    ])
+}
+
+/// Random states in the observation's ranges, and its corners.
+fn states() -> Vec<[f32; OBS_SIZE]> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let mut out: Vec<[f32; OBS_SIZE]> = (0..64)
+        .map(|_| {
+            let mut s = [0.0f32; OBS_SIZE];
+            for m in &mut s[..7] {
+                *m = rng.random_range(0.0..=100.0);
+            }
+            s[7] = rng.random_range(0..2) as f32;
+            s[8] = rng.random_range(0..2) as f32;
+            let kind = rng.random_range(0..3);
+            s[9] = kind as f32;
+            s[10] = if kind == 0 {
+                0.0
+            } else {
+                rng.random_range(1..4) as f32
+            };
+            s
+        })
+        .collect();
+    out.push([0.0; OBS_SIZE]);
+    out.push([
+        100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 1.0, 1.0, 2.0, 3.0,
+    ]);
+    out
+}
+
+#[test]
+fn tract_matches_the_trainer_for_every_head() {
+    for algo in Algo::ALL {
+        let l = learner(algo);
+        let policy = OnnxPolicy::from_bytes(&export(&l), algo.name()).unwrap();
+        let mut worst = 0.0f32;
+        for s in states() {
+            let normalised: Vec<f32> = s.iter().zip(MINI_SCALE).map(|(x, k)| x * k).collect();
+            let want = l.q_values(&normalised);
+            let got = policy.action_values(&s).unwrap();
+            // 1e-5 relative: distributional values reach ~100, where
+            // float32 rounding alone is ~1e-5.
+            for (a, b) in want.iter().zip(got) {
+                worst = worst.max((a - b).abs() / a.abs().max(1.0));
+            }
+        }
+        assert!(worst < 1e-5, "{algo}: max relative difference {worst}");
+        // The batched plan agrees with the single-state one.
+        let flat: Vec<f32> = states().concat();
+        let batch = policy.action_values_batch(&flat).unwrap();
+        for (i, s) in states().iter().enumerate() {
+            let one = policy.action_values(s).unwrap();
+            for (a, b) in batch[i * 10..(i + 1) * 10].iter().zip(one) {
+                assert!(
+                    (a - b).abs() / a.abs().max(1.0) < 1e-5,
+                    "{algo}: batch {a} vs single {b}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn metadata_and_id_are_read_back() {
+    let policy = OnnxPolicy::from_bytes(&export(&learner(Algo::Dqn)), "m.onnx").unwrap();
+    assert_eq!(
+        policy.metadata()["mini_decision.contract"],
+        "state11-action10/v1"
+    );
+    assert_eq!(policy.metadata()["mini_decision.algorithm"], "test");
+    assert_eq!(policy.id().len(), 12);
+    let model = mini_decision::model::Model::default();
+    assert!(
+        policy
+            .model_mismatch(&model)
+            .unwrap()
+            .contains("trained against model configuration x")
+    );
+}
+
+fn refused(bytes: &[u8], needle: &str) {
+    let e = OnnxPolicy::from_bytes(bytes, "bad.onnx")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("bad.onnx") && e.contains(needle),
+        "`{needle}` not in: {e}"
+    );
+}
+
+fn edit(bytes: &[u8], f: impl FnOnce(&mut pb::ModelProto)) -> Vec<u8> {
+    let mut m = pb::ModelProto::decode(bytes).unwrap();
+    f(&mut m);
+    m.encode_to_vec()
+}
+
+#[test]
+fn malformed_policies_are_refused_with_the_reason() {
+    let good = export(&learner(Algo::C51));
+    refused(&[], "empty");
+    refused(b"definitely not protobuf \xff\xff\xff", "not an ONNX model");
+    refused(&good[..good.len() / 2], "");
+    refused(
+        &edit(&good, |m| m.metadata_props.clear()),
+        "no mini_decision.contract",
+    );
+    refused(
+        &edit(&good, |m| {
+            m.metadata_props[0].value = "state11-action10/v2".into()
+        }),
+        "contract \"state11-action10/v2\"",
+    );
+    refused(
+        &edit(&good, |m| m.graph.as_mut().unwrap().output.clear()),
+        "exactly one output",
+    );
+    refused(
+        &edit(&good, |m| {
+            m.graph.as_mut().unwrap().output[0].name = "q".into()
+        }),
+        "expected \"action_values\"",
+    );
+    refused(
+        &edit(&good, |m| {
+            m.graph.as_mut().unwrap().input[0].name = "obs".into()
+        }),
+        "expected \"state\"",
+    );
+    // A policy for 12 inputs.
+    let l = learner(Algo::Dqn);
+    let mut g = graph(&l);
+    g.shift.push(0.0);
+    g.scale.push(1.0);
+    refused(
+        &g.to_onnx(&[]),
+        "input: state must have shape [N, 11], found [?, 12]",
+    );
+    // A graph that produces NaN: the head's bias poisoned.
+    let mut g = graph(&l);
+    let mini_decision::policy::export::Head::Plain(head) = &mut g.head else {
+        panic!("DQN has a plain head")
+    };
+    head.b[0] = f32::NAN;
+    refused(&g.to_onnx(&[]), "non-finite");
+}
+
+#[test]
+fn a_missing_file_names_the_path() {
+    let e = OnnxPolicy::load(std::path::Path::new("/nonexistent/p.onnx"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("/nonexistent/p.onnx") && e.contains("cannot read"),
+        "{e}"
+    );
+}
