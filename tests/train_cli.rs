@@ -1,0 +1,189 @@
+//! `mini-decision train` end to end for every algorithm: a few short
+//! episodes with real updates, the run directory, the exported policy
+//! reloaded by `policy inspect` and evaluated by `sim --policy`.
+
+use mini_decision::learn::algo::Algo;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mini-decision"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(o: Output) -> String {
+    assert!(
+        o.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8(o.stdout).unwrap()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mini-decision-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The preset with learning starting after 64 steps, so short runs update.
+fn quick_hyper(algo: Algo, dir: &Path) -> PathBuf {
+    let text = algo
+        .preset_yaml()
+        .lines()
+        .map(|l| match l.split(':').next() {
+            Some("learning_starts") => "learning_starts: 64".to_string(),
+            Some("batch_size") => "batch_size: 32".to_string(),
+            _ => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let path = dir.join(format!("{algo}.yaml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn train(algo: Algo, dir: &Path, out: &Path) -> String {
+    let hyper = quick_hyper(algo, dir);
+    ok(run(&[
+        "train",
+        "--algo",
+        algo.name(),
+        "--episodes",
+        "3",
+        "--max-steps",
+        "120",
+        "--seed",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+        "--hyper",
+        hyper.to_str().unwrap(),
+    ]))
+}
+
+#[test]
+fn every_algorithm_trains_exports_and_reloads() {
+    let dir = scratch("train");
+    for algo in Algo::ALL {
+        let out = dir.join(algo.name());
+        let printed = train(algo, &dir, &out);
+        assert!(
+            printed.contains(&format!("{algo} seed 3: 3 episodes")),
+            "{printed}"
+        );
+
+        let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(
+            lines[0],
+            "episode,reward,steps,physiological_wellbeing,social_wellbeing,social_reward,env_steps,wall_s"
+        );
+        assert_eq!(lines.len(), 4, "{csv}");
+        assert!(lines[1..].iter().all(|l| l.split(',').count() == 8));
+
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["episodes"], 3);
+        assert_eq!(summary["interrupted"], false);
+        assert!(
+            summary["updates"].as_u64().unwrap() > 0,
+            "{algo} made no update: {summary}"
+        );
+        let hyper = std::fs::read_to_string(out.join("hyperparameters.yaml")).unwrap();
+        assert!(
+            hyper.contains("algorithm: ") && hyper.contains("learning_starts: 64"),
+            "{hyper}"
+        );
+
+        let policy = out.join("policy.onnx");
+        let inspect = ok(run(&["policy", "inspect", policy.to_str().unwrap()]));
+        assert!(
+            inspect.contains(&format!("mini_decision.algorithm = {algo}")),
+            "{inspect}"
+        );
+        assert!(!inspect.contains("warning"), "{inspect}");
+        let sim = ok(run(&[
+            "sim",
+            "--policy",
+            policy.to_str().unwrap(),
+            "--episodes",
+            "2",
+            "--max-steps",
+            "100",
+            "--json",
+        ]));
+        let v: serde_json::Value = serde_json::from_str(&sim).unwrap();
+        assert_eq!(v["episodes"].as_array().unwrap().len(), 2);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn same_seed_same_run() {
+    let dir = scratch("determinism");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    train(Algo::Rainbow, &dir, &a);
+    train(Algo::Rainbow, &dir, &b);
+    // Everything but the wall-clock column.
+    let strip = |p: &Path| -> Vec<String> {
+        std::fs::read_to_string(p.join("metrics.csv"))
+            .unwrap()
+            .lines()
+            .map(|l| l.rsplit_once(',').unwrap().0.to_string())
+            .collect()
+    };
+    assert_eq!(strip(&a), strip(&b));
+    assert_eq!(
+        std::fs::read(a.join("policy.onnx")).unwrap(),
+        std::fs::read(b.join("policy.onnx")).unwrap()
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_training_arguments_fail_cleanly() {
+    let dir = scratch("badtrain");
+    let out = dir.join("x");
+    let o = run(&[
+        "train",
+        "--algo",
+        "alphazero",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown algorithm `alphazero`"));
+    let bad = dir.join("bad.yaml");
+    std::fs::write(
+        &bad,
+        Algo::Dqn.preset_yaml().replace("gamma: 0.99", "gamma: 1.5"),
+    )
+    .unwrap();
+    let o = run(&[
+        "train",
+        "--algo",
+        "dqn",
+        "--out",
+        out.to_str().unwrap(),
+        "--hyper",
+        bad.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("gamma") && !err.contains("panicked"),
+        "{err}"
+    );
+    let o = run(&["policy", "inspect", bad.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    let named = err.contains("not an ONNX model") || err.contains("not a mini-decision policy");
+    assert!(
+        !o.status.success() && err.contains("bad.yaml") && named,
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
