@@ -187,3 +187,63 @@ fn bad_training_arguments_fail_cleanly() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn ctrl_c_stops_cleanly_and_keeps_what_was_learnt() {
+    let dir = scratch("interrupt");
+    let out = dir.join("run");
+    let hyper = quick_hyper(Algo::Dqn, &dir);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_mini-decision"))
+        .args([
+            "train",
+            "--algo",
+            "dqn",
+            "--episodes",
+            "100000",
+            "--max-steps",
+            "100",
+            "--seed",
+            "1",
+        ])
+        .args([
+            "--out",
+            out.to_str().unwrap(),
+            "--hyper",
+            hyper.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until some episodes are on disk, then interrupt as a terminal would.
+    let csv = out.join("metrics.csv");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while std::fs::read_to_string(&csv).map_or(0, |s| s.lines().count()) < 4 {
+        assert!(std::time::Instant::now() < deadline, "no episodes written");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let output = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{err}");
+    assert!(err.contains("interrupted after"), "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["interrupted"], true);
+    let episodes = summary["episodes"].as_u64().unwrap();
+    let rows = std::fs::read_to_string(&csv).unwrap().lines().count() as u64 - 1;
+    assert_eq!(rows, episodes, "every finished episode is in metrics.csv");
+    assert!(
+        ok(run(&[
+            "policy",
+            "inspect",
+            out.join("policy.onnx").to_str().unwrap()
+        ]))
+        .contains("episodes = ")
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
