@@ -114,7 +114,11 @@ fn human_output_has_a_line_per_episode_and_a_summary() {
     let lines: Vec<_> = out.lines().collect();
     assert_eq!(lines.len(), 5, "{out}");
     assert!(lines[..4].iter().all(|l| l.starts_with("episode")));
-    assert!(lines[4].starts_with("heuristic over 4 episodes"));
+    assert!(
+        lines[4].starts_with("rainbow policy "),
+        "the shipped policy is the default: {}",
+        lines[4]
+    );
 }
 
 #[test]

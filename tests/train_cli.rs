@@ -161,7 +161,9 @@ fn bad_training_arguments_fail_cleanly() {
     let bad = dir.join("bad.yaml");
     std::fs::write(
         &bad,
-        Algo::Dqn.preset_yaml().replace("gamma: 0.99", "gamma: 1.5"),
+        Algo::Dqn
+            .preset_yaml()
+            .replace("\ngamma: 0.9\n", "\ngamma: 1.5\n"),
     )
     .unwrap();
     let o = run(&[
@@ -193,7 +195,7 @@ fn ctrl_c_stops_cleanly_and_keeps_what_was_learnt() {
     let dir = scratch("interrupt");
     let out = dir.join("run");
     let hyper = quick_hyper(Algo::Dqn, &dir);
-    let mut child = Command::new(env!("CARGO_BIN_EXE_mini-decision"))
+    let child = Command::new(env!("CARGO_BIN_EXE_mini-decision"))
         .args([
             "train",
             "--algo",

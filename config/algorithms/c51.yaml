@@ -6,7 +6,9 @@
 learning_rate: 1.0e-3
 article_learning_rate: 0.01
 adam_eps: 3.125e-4
-gamma: 0.99
+# Table 5's 0.99 is too long a horizon for 100 episodes (see dqn.yaml).
+gamma: 0.9
+article_gamma: 0.99
 hidden: [128, 128]
 memory: 100000
 batch_size: 128
@@ -14,9 +16,9 @@ target_update: 100
 n_step: 1
 double: false
 dueling: false
-# Discounted returns here lie in about [-15, 100]: +1 bonus a step at best,
-# -10 on death, social rewards of 2-4 now and then.
-distributional: { atoms: 51, v_min: -20.0, v_max: 100.0 }
+# Discounted returns (gamma 0.9) lie in about [-15, 20]: +1 bonus a step at
+# best (10 at most over the horizon), -10 on death, social rewards of 2-4.
+distributional: { atoms: 51, v_min: -15.0, v_max: 20.0 }
 noisy: null
 prioritized: null
 epsilon: { start: 1.0, end: 0.02, steps: 30000 }

@@ -7,6 +7,7 @@ use mini_decision::env::{DEFAULT_MAX_STEPS, End, Env, EnvOptions, EpisodeSummary
 use mini_decision::eval::run_episodes;
 use mini_decision::policy::onnx::OnnxPolicy;
 use mini_decision::policy::{Baseline, Policy};
+
 use mini_decision::world::sim::Init;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -16,7 +17,8 @@ pub struct SimArgs {
     /// A baseline policy: random, heuristic or always:<action> (e.g. always:wait).
     #[arg(long, value_parser = parse_baseline, conflicts_with = "policy")]
     baseline: Option<Baseline>,
-    /// An ONNX policy file (contract state11-action10/v1).
+    /// An ONNX policy file (contract state11-action10/v1); without this or
+    /// --baseline, the shipped Rainbow policy runs.
     #[arg(long, value_name = "FILE")]
     policy: Option<PathBuf>,
     #[arg(long, default_value_t = 10)]
@@ -65,16 +67,16 @@ pub fn run(args: &SimArgs) -> Result<()> {
         InitArg::Random => Init::Random,
         InitArg::Ideal => Init::Ideal,
     };
-    let mut policy: Box<dyn Policy + Send> = match (&args.policy, args.baseline) {
-        (Some(path), _) => {
-            let p = OnnxPolicy::load(path)?;
-            if let Some(w) = p.model_mismatch(&model) {
-                eprintln!("warning: {w}");
-            }
-            Box::new(p)
+    let onnx = |p: OnnxPolicy| -> Box<dyn Policy + Send> {
+        if let Some(w) = p.model_mismatch(&model) {
+            eprintln!("warning: {w}");
         }
+        Box::new(p)
+    };
+    let mut policy = match (&args.policy, args.baseline) {
+        (Some(path), _) => onnx(OnnxPolicy::load(path)?),
         (None, Some(b)) => b.build(&model, args.seed),
-        (None, None) => Baseline::Heuristic.build(&model, args.seed),
+        (None, None) => onnx(OnnxPolicy::shipped()?),
     };
     let options = EnvOptions {
         max_steps: args.max_steps,

@@ -36,6 +36,9 @@ pub struct ValueHyper {
     pub article_learning_rate: Option<f64>,
     pub adam_eps: f64,
     pub gamma: f64,
+    /// Table 5's discount, kept for the record when it differs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub article_gamma: Option<f64>,
     pub hidden: Vec<usize>,
     /// Replay capacity (Table 5's memory limit).
     pub memory: usize,

@@ -7,7 +7,7 @@ use crate::model::{Action, Model, OBS_SIZE, Observation};
 use prost::Message;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use tract_onnx::pb::{
     self, tensor_proto::DataType, tensor_shape_proto::dimension::Value as Dim, type_proto,
@@ -334,9 +334,14 @@ impl Policy for OnnxPolicy {
     }
 }
 
-/// The shipped default policy, relative to the repository root.
-pub fn default_policy_path() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("models")
-        .join("rainbow.onnx")
+/// The shipped Rainbow policy, embedded so that `sim` runs anywhere (see
+/// models/README.md).
+pub const DEFAULT_POLICY: &[u8] = include_bytes!("../../models/rainbow.onnx");
+pub const DEFAULT_POLICY_NAME: &str = "embedded models/rainbow.onnx";
+
+impl OnnxPolicy {
+    /// The embedded default policy.
+    pub fn shipped() -> Result<Self, PolicyError> {
+        Self::from_bytes(DEFAULT_POLICY, DEFAULT_POLICY_NAME)
+    }
 }
