@@ -4,11 +4,17 @@
 # model update 100 (a hard copy every 100 updates), batch 128, n-step 3.
 # Table 5's lr 0.2 is about 3000x the usual Adam rate for Rainbow (6.25e-5):
 # every weight would move by ~0.2 a step and the network diverges at once.
-# We keep it here for the record and train at 2.5e-4.
-learning_rate: 2.5e-4
+# We keep it here for the record and train at 5e-4.
+learning_rate: 5.0e-4
 article_learning_rate: 0.2
 adam_eps: 1.5e-4
-gamma: 0.99
+# Table 5's 0.99 does not learn to survive in 100 episodes (see dqn.yaml).
+# Measured for Rainbow, seed 0, 100 training episodes, then 100 evaluation
+# episodes (`sim --policy`, seeds 0-99): gamma 0.9 (lr 2.5e-4) survived 83,
+# 0.93 98, 0.95 95 (lr 2.5e-4) and 97 (lr 5e-4, this preset, with the most
+# reward: 1207, the heuristic's 1027). models/README.md has the full card.
+gamma: 0.95
+article_gamma: 0.99
 hidden: [128, 128, 128, 128]
 memory: 100000
 batch_size: 128
@@ -16,7 +22,9 @@ target_update: 100
 n_step: 3
 double: true
 dueling: true
-distributional: { atoms: 51, v_min: -20.0, v_max: 100.0 }
+# Discounted returns (gamma 0.95) lie in about [-15, 40]: +1 bonus a step at
+# best (20 over the horizon), -10 on death, social rewards of 2-4.
+distributional: { atoms: 51, v_min: -15.0, v_max: 40.0 }
 # sigma0 0.5 as in the paper is a lot of noise for 11 inputs; 0.1 is what
 # small tasks use (Tianshou).
 noisy: 0.1
