@@ -2,7 +2,7 @@
 //! `config/algorithms/<algo>.yaml`.
 
 use super::schedule::Linear;
-use crate::model::config::{ConfigError, parse_yaml, read_file};
+use crate::model::config::{ConfigError, parse_validated, read_file};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -67,14 +67,7 @@ pub struct ValueHyper {
 
 impl ValueHyper {
     pub fn from_yaml(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let h: ValueHyper = parse_yaml(text, origin)?;
-        h.validate()
-            .map_err(|(key, message)| ConfigError::Invalid {
-                origin: origin.into(),
-                key,
-                message,
-            })?;
-        Ok(h)
+        parse_validated(text, origin, Self::validate)
     }
 
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {

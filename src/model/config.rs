@@ -47,6 +47,22 @@ pub(crate) fn parse_yaml<T: serde::de::DeserializeOwned>(
     })
 }
 
+/// Parses, then runs `validate`, whose `(key, message)` failure becomes
+/// [`ConfigError::Invalid`].
+pub(crate) fn parse_validated<T: serde::de::DeserializeOwned>(
+    text: &str,
+    origin: &str,
+    validate: impl FnOnce(&T) -> Result<(), (String, String)>,
+) -> Result<T, ConfigError> {
+    let cfg: T = parse_yaml(text, origin)?;
+    validate(&cfg).map_err(|(key, message)| ConfigError::Invalid {
+        origin: origin.to_string(),
+        key,
+        message,
+    })?;
+    Ok(cfg)
+}
+
 pub(crate) fn read_file(path: &Path) -> Result<String, ConfigError> {
     std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
         path: path.display().to_string(),
@@ -202,14 +218,7 @@ impl Default for ModelConfig {
 
 impl ModelConfig {
     pub fn from_yaml(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let cfg: ModelConfig = parse_yaml(text, origin)?;
-        cfg.validate()
-            .map_err(|(key, message)| ConfigError::Invalid {
-                origin: origin.to_string(),
-                key,
-                message,
-            })?;
-        Ok(cfg)
+        parse_validated(text, origin, Self::validate)
     }
 
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {

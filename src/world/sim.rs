@@ -2,7 +2,7 @@
 //! and dark periods, agenda events, and the chances that actions succeed.
 
 use super::World;
-use crate::model::config::{Checks, ConfigError, parse_yaml, read_file};
+use crate::model::config::{Checks, ConfigError, parse_validated, read_file};
 use crate::model::{Action, AgendaEvent, AgendaKind, Model, Perception, Priority, State};
 use rand::distr::Bernoulli;
 use rand::{RngExt, SeedableRng};
@@ -71,14 +71,7 @@ impl SimConfig {
     /// Parses and validates against `model` (light intensities must fall on
     /// the right side of its dark threshold).
     pub fn from_yaml(text: &str, origin: &str, model: &Model) -> Result<Self, ConfigError> {
-        let cfg: SimConfig = parse_yaml(text, origin)?;
-        cfg.validate(model)
-            .map_err(|(key, message)| ConfigError::Invalid {
-                origin: origin.to_string(),
-                key,
-                message,
-            })?;
-        Ok(cfg)
+        parse_validated(text, origin, |c: &SimConfig| c.validate(model))
     }
 
     pub fn from_file(path: &Path, model: &Model) -> Result<Self, ConfigError> {
