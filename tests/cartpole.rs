@@ -1,6 +1,6 @@
 //! Slow validation against public results on CartPole-v1 (targets and
 //! settings in ../shared/notes/rl-reference.md). Ignored by default:
-//! `cargo test --release --test cartpole -- --ignored`.
+//! `cargo test --test cartpole -- --ignored --nocapture`.
 
 use mini_decision::learn::algo::Algo;
 use mini_decision::learn::cartpole::CartPole;
