@@ -190,10 +190,12 @@ impl OnnxPolicy {
         };
         check_io(output, OUTPUT, ACTIONS).map_err(|e| fail(format!("output: {e}")))?;
 
+        // Parsed once; each plan optimises its own copy.
+        let parsed = tract_onnx::onnx()
+            .model_for_proto_model(&proto)
+            .map_err(|e| fail(format!("tract cannot load the graph: {e:#}")))?;
         let plan = |batch: Option<usize>| -> Result<Arc<TypedRunnableModel>, PolicyError> {
-            let mut model = tract_onnx::onnx()
-                .model_for_proto_model(&proto)
-                .map_err(|e| fail(format!("tract cannot load the graph: {e:#}")))?;
+            let mut model = parsed.clone();
             if let Some(n) = batch {
                 model = model
                     .with_input_fact(
