@@ -4,7 +4,7 @@
 
 use mini_decision::learn::algo::Algo;
 use mini_decision::learn::cartpole::CartPole;
-use mini_decision::learn::hyper::{Distributional, Prioritized, ValueHyper};
+use mini_decision::learn::hyper::{Distributional, Loss, Prioritized, ValueHyper};
 use mini_decision::learn::offpolicy::{Budget, train_value};
 use mini_decision::learn::schedule::Linear;
 use mini_decision::learn::task::Task;
@@ -13,9 +13,11 @@ use std::sync::atomic::AtomicBool;
 
 /// CleanRL's DQN settings: Adam 2.5e-4, buffer 10k, batch 128, hard target
 /// copy every 500 steps (50 updates at one per 10 steps), epsilon 1 -> 0.05
-/// over 250k steps, learning from 10k, gamma 0.99, MLP 120-84.
+/// over 250k steps, learning from 10k, gamma 0.99, MLP 120-84, squared TD
+/// error (with Huber, these settings diverge: docs/decisions/0006-td-loss.md).
 fn cleanrl(algo: Algo) -> ValueHyper {
     let mut h = algo.preset();
+    h.loss = Loss::Mse;
     h.learning_rate = 2.5e-4;
     h.adam_eps = 1e-8;
     h.gamma = 0.99;

@@ -2,7 +2,7 @@
 //! small corridor whose optimal policy and values are known exactly.
 
 use mini_decision::learn::algo::Algo;
-use mini_decision::learn::hyper::ValueHyper;
+use mini_decision::learn::hyper::{Loss, ValueHyper};
 use mini_decision::learn::offpolicy::{Budget, train_value};
 use mini_decision::learn::schedule::Linear;
 use mini_decision::learn::task::{Task, TaskStep};
@@ -93,7 +93,10 @@ fn small(algo: Algo) -> ValueHyper {
 }
 
 fn learns_the_corridor(algo: Algo) {
-    let hp = small(algo);
+    learns_the_corridor_with(algo, small(algo));
+}
+
+fn learns_the_corridor_with(algo: Algo, hp: ValueHyper) {
     let mut task = Corridor { pos: 0, steps: 0 };
     let stop = AtomicBool::new(false);
     let budget = Budget {
@@ -120,6 +123,13 @@ fn learns_the_corridor(algo: Algo) {
             q[0]
         );
     }
+}
+
+#[test]
+fn dqn_with_the_squared_error_learns_the_corridor() {
+    let mut hp = small(Algo::Dqn);
+    hp.loss = Loss::Mse;
+    learns_the_corridor_with(Algo::Dqn, hp);
 }
 
 #[test]

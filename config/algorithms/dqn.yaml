@@ -27,3 +27,4 @@ train_every: 1
 max_grad_norm: 10.0
 double: false
 dueling: false
+loss: huber

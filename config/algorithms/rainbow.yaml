@@ -38,3 +38,4 @@ epsilon: { start: 1.0, end: 0.01, steps: 20000 }
 learning_starts: 1000
 train_every: 4
 max_grad_norm: 10.0
+loss: huber # unused: the categorical head uses the cross-entropy

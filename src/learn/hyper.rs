@@ -25,6 +25,21 @@ pub struct Prioritized {
     pub eps: f64,
 }
 
+/// The regression loss of scalar heads (distributional heads always use
+/// the cross-entropy).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Loss {
+    /// Squared TD error (CleanRL). Rare large errors, such as a terminal
+    /// transition among many bootstrapped ones, weigh in proportion.
+    Mse,
+    /// Huber with delta 1 (Mnih et al. 2015). Beyond delta it regresses the
+    /// median, so when returns are far above 1 a rare terminal transition
+    /// is an outlier it ignores: measured on CartPole-v1 with CleanRL's
+    /// settings, the values then diverge (docs/decisions/0006-td-loss.md).
+    Huber,
+}
+
 /// Everything a value-based run needs, in one visible place.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -63,6 +78,8 @@ pub struct ValueHyper {
     pub train_every: u64,
     /// Gradient norm clip.
     pub max_grad_norm: f32,
+    /// TD loss of scalar heads.
+    pub loss: Loss,
 }
 
 impl ValueHyper {

@@ -11,7 +11,7 @@
 //! next-state targets on the host, then the loss on the online net.
 
 use super::distributional::Support;
-use super::hyper::ValueHyper;
+use super::hyper::{Loss, ValueHyper};
 use super::nets::{Noise, QNet, QNetSpec, tensor2, to_vec};
 use super::replay::Batch;
 use crate::policy::greedy as argmax;
@@ -200,20 +200,33 @@ impl ValueLearner {
         let weights =
             Tensor::<1>::from_data(TensorData::new(batch.weights.clone(), [b]), &self.train_dev);
         let target = tensor2(&target, b, atoms, &self.train_dev);
-        let per_sample: Tensor<1> = match self.support {
+        // Per-sample losses, and the new priorities: |TD error| for scalar
+        // heads, the cross-entropy for distributional ones.
+        let (per_sample, errors): (Tensor<1>, Vec<f32>) = match self.support {
             None => {
-                // Huber loss with delta 1: 0.5 q^2 + (|td| - q), q = min(|td|, 1).
-                let abs = (chosen - target).reshape([b]).abs();
-                let quad = abs.clone().clamp_max(1.0);
-                let linear = abs - quad.clone();
-                quad.clone().mul(quad).mul_scalar(0.5) + linear
+                let td = (chosen - target).reshape([b]);
+                let abs = td.clone().abs();
+                let errors = to_vec(abs.clone().detach());
+                let per_sample = match self.hp.loss {
+                    Loss::Mse => td.clone().mul(td).mul_scalar(0.5),
+                    Loss::Huber => {
+                        // Delta 1: 0.5 q^2 + (|td| - q), q = min(|td|, 1).
+                        let quad = abs.clone().clamp_max(1.0);
+                        let linear = abs - quad.clone();
+                        quad.clone().mul(quad).mul_scalar(0.5) + linear
+                    }
+                };
+                (per_sample, errors)
             }
-            Some(_) => (target * log_softmax(chosen, 1))
-                .sum_dim(1)
-                .reshape([b])
-                .neg(),
+            Some(_) => {
+                let ce = (target * log_softmax(chosen, 1))
+                    .sum_dim(1)
+                    .reshape([b])
+                    .neg();
+                let errors = to_vec(ce.clone().detach());
+                (ce, errors)
+            }
         };
-        let errors = to_vec(per_sample.clone().detach());
         let loss = (per_sample * weights).mean();
         let loss_value = to_vec(loss.clone().detach())[0];
         let grads = GradientsParams::from_grads(loss.backward(), &self.online);
