@@ -4,7 +4,9 @@
 //! - [`world`]: where a step's perception comes from (the simulator here,
 //!   the robot's sensors in the node);
 //! - [`env`]: the virtual environment, scalar and vectorised;
-//! - [`policy`]: what chooses the action (baselines; learned policies later).
+//! - [`policy`]: what chooses the action (baselines, ONNX policies);
+//! - [`learn`]: the training algorithms;
+//! - [`ros`]: the ROS 2 messages, their `.msg` schemas and the node.
 //!
 //! ```
 //! use mini_decision::env::{Env, EnvOptions};
@@ -28,4 +30,5 @@ pub mod eval;
 pub mod learn;
 pub mod model;
 pub mod policy;
+pub mod ros;
 pub mod world;

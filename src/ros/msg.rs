@@ -1,0 +1,303 @@
+//! The ROS 2 messages the node speaks, field for field as their `.msg`
+//! definitions (ours in `msg/msg/`, the standard ones as Humble and Jazzy
+//! define them). serde's field order is the CDR order, so these structs are
+//! the wire format; `tests/msg_drift.rs` fails when one drifts from its
+//! `.msg` file.
+
+use serde::{Deserialize, Serialize};
+use serde_big_array::BigArray;
+
+/// `builtin_interfaces/msg/Time`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct Time {
+    pub sec: i32,
+    pub nanosec: u32,
+}
+
+impl Time {
+    /// From nanoseconds since the epoch (saturating outside `i32` seconds).
+    pub fn from_nanos(ns: i64) -> Self {
+        let sec = ns.div_euclid(1_000_000_000);
+        Time {
+            sec: sec.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32,
+            nanosec: ns.rem_euclid(1_000_000_000) as u32,
+        }
+    }
+
+    pub fn as_nanos(&self) -> i64 {
+        i64::from(self.sec) * 1_000_000_000 + i64::from(self.nanosec)
+    }
+}
+
+/// `std_msgs/msg/Header`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Header {
+    pub stamp: Time,
+    pub frame_id: String,
+}
+
+impl Header {
+    pub fn at(ns: i64, frame_id: &str) -> Self {
+        Header {
+            stamp: Time::from_nanos(ns),
+            frame_id: frame_id.to_string(),
+        }
+    }
+}
+
+/// `sensor_msgs/msg/Illuminance`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Illuminance {
+    pub header: Header,
+    /// Lux.
+    pub illuminance: f64,
+    /// 0 when unknown.
+    pub variance: f64,
+}
+
+/// `vision_msgs/msg/Point2D`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Point2D {
+    pub x: f64,
+    pub y: f64,
+}
+
+/// `vision_msgs/msg/Pose2D`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Pose2D {
+    pub position: Point2D,
+    pub theta: f64,
+}
+
+/// `vision_msgs/msg/BoundingBox2D`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BoundingBox2D {
+    pub center: Pose2D,
+    pub size_x: f64,
+    pub size_y: f64,
+}
+
+/// `geometry_msgs/msg/Point`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Point {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+
+/// `geometry_msgs/msg/Quaternion`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Quaternion {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    pub w: f64,
+}
+
+impl Default for Quaternion {
+    /// The identity rotation, as ROS 2 defaults `w` to 1.
+    fn default() -> Self {
+        Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        }
+    }
+}
+
+/// `geometry_msgs/msg/Pose`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    pub position: Point,
+    pub orientation: Quaternion,
+}
+
+/// `geometry_msgs/msg/PoseWithCovariance`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PoseWithCovariance {
+    pub pose: Pose,
+    #[serde(with = "BigArray")]
+    pub covariance: [f64; 36],
+}
+
+impl Default for PoseWithCovariance {
+    fn default() -> Self {
+        PoseWithCovariance {
+            pose: Pose::default(),
+            covariance: [0.0; 36],
+        }
+    }
+}
+
+/// `vision_msgs/msg/ObjectHypothesis`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ObjectHypothesis {
+    pub class_id: String,
+    pub score: f64,
+}
+
+/// `vision_msgs/msg/ObjectHypothesisWithPose`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ObjectHypothesisWithPose {
+    pub hypothesis: ObjectHypothesis,
+    pub pose: PoseWithCovariance,
+}
+
+/// `vision_msgs/msg/Detection2D` (vision_msgs 4.x).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Detection2D {
+    pub header: Header,
+    pub results: Vec<ObjectHypothesisWithPose>,
+    pub bbox: BoundingBox2D,
+    pub id: String,
+}
+
+/// `vision_msgs/msg/Detection2DArray`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Detection2DArray {
+    pub header: Header,
+    pub detections: Vec<Detection2D>,
+}
+
+impl Detection2DArray {
+    /// The best score of any hypothesis of any detection (NaN scores are
+    /// ignored); `None` when there is none.
+    pub fn best_score(&self) -> Option<f64> {
+        self.detections
+            .iter()
+            .flat_map(|d| &d.results)
+            .map(|r| r.hypothesis.score)
+            .filter(|s| s.is_finite())
+            .reduce(f64::max)
+    }
+}
+
+/// `mini_decision_msgs/msg/Touch`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Touch {
+    pub header: Header,
+    pub sensor: u8,
+    pub pressed: bool,
+}
+
+impl Touch {
+    pub const SENSOR_BELLY: u8 = 0;
+    pub const SENSOR_LEFT_SHOULDER: u8 = 1;
+    pub const SENSOR_RIGHT_SHOULDER: u8 = 2;
+}
+
+/// `mini_decision_msgs/msg/AgendaEvent`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct AgendaEvent {
+    pub header: Header,
+    pub kind: u8,
+    pub priority: u8,
+    pub id: String,
+    pub text: String,
+}
+
+impl AgendaEvent {
+    pub const KIND_ACTIVITY: u8 = 1;
+    pub const KIND_REMINDER: u8 = 2;
+    pub const PRIORITY_LOW: u8 = 1;
+    pub const PRIORITY_MODERATE: u8 = 2;
+    pub const PRIORITY_HIGH: u8 = 3;
+}
+
+/// `mini_decision_msgs/msg/ActionCommand`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ActionCommand {
+    pub header: Header,
+    pub action: u8,
+    pub action_name: String,
+    pub tick: u64,
+    pub action_values: Vec<f32>,
+    pub policy_id: String,
+    pub fallback: bool,
+}
+
+impl ActionCommand {
+    pub const ACTION_SLEEP: u8 = 0;
+    pub const ACTION_WAIT: u8 = 1;
+    pub const ACTION_PLAY_WITH_USER: u8 = 2;
+    pub const ACTION_PLAY_ALONE: u8 = 3;
+    pub const ACTION_TALK: u8 = 4;
+    pub const ACTION_MEDITATE: u8 = 5;
+    pub const ACTION_REQUEST_AFFECT: u8 = 6;
+    pub const ACTION_CALL_USER: u8 = 7;
+    pub const ACTION_PLANNED_ACTIVITY: u8 = 8;
+    pub const ACTION_TELL_REMINDER: u8 = 9;
+}
+
+/// `mini_decision_msgs/msg/DecisionState`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DecisionState {
+    pub header: Header,
+    pub tick: u64,
+    pub processes: [f64; 7],
+    pub deficits: [f64; 7],
+    pub motivations: [f64; 7],
+    pub dominant_motivation: u8,
+    pub light: f64,
+    pub user: f64,
+    pub agenda_kind: u8,
+    pub agenda_priority: u8,
+    pub agenda_queued: u32,
+    pub physiological_wellbeing: f64,
+    pub social_reward: f64,
+    pub social_wellbeing: f64,
+    pub action: u8,
+    pub action_name: String,
+    pub policy_id: String,
+    pub fallback: bool,
+    pub shadow_policy_id: String,
+    pub shadow_action: u8,
+    pub shadow_agreement: f64,
+    pub face_stale: bool,
+    pub light_stale: bool,
+    pub ticks_skipped: u64,
+    pub policy_faults: u64,
+    pub inputs_rejected: u64,
+}
+
+impl DecisionState {
+    pub const PROCESS_SLEEP: u8 = 0;
+    pub const PROCESS_SOCIAL_ENTERTAINMENT: u8 = 1;
+    pub const PROCESS_SELF_ENTERTAINMENT: u8 = 2;
+    pub const PROCESS_COGNITIVE_INTERACTION: u8 = 3;
+    pub const PROCESS_PHYSICAL_INTERACTION: u8 = 4;
+    pub const PROCESS_STRESS: u8 = 5;
+    pub const PROCESS_ENERGY: u8 = 6;
+}
+
+/// `diagnostic_msgs/msg/KeyValue`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct KeyValue {
+    pub key: String,
+    pub value: String,
+}
+
+/// `diagnostic_msgs/msg/DiagnosticStatus`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DiagnosticStatus {
+    pub level: u8,
+    pub name: String,
+    pub message: String,
+    pub hardware_id: String,
+    pub values: Vec<KeyValue>,
+}
+
+impl DiagnosticStatus {
+    pub const OK: u8 = 0;
+    pub const WARN: u8 = 1;
+    pub const ERROR: u8 = 2;
+    pub const STALE: u8 = 3;
+}
+
+/// `diagnostic_msgs/msg/DiagnosticArray`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DiagnosticArray {
+    pub header: Header,
+    pub status: Vec<DiagnosticStatus>,
+}

@@ -1,0 +1,174 @@
+//! The Rust message types must stay field for field with their `.msg`
+//! definitions: same names, order, types and array shapes (serde's order is
+//! the CDR order), and the constants must match the model's enums.
+
+use mini_decision::model::{Action, Process};
+use mini_decision::ros::msg::*;
+use mini_decision::ros::schema::{self, Array, Base};
+use serde_reflection::{ContainerFormat, Format, Registry, Tracer, TracerConfig};
+
+fn registry() -> Registry {
+    let mut t = Tracer::new(TracerConfig::default());
+    macro_rules! trace {
+        ($($ty:ty),*) => { $( t.trace_simple_type::<$ty>().unwrap(); )* };
+    }
+    trace!(
+        Illuminance,
+        Detection2DArray, Touch, AgendaEvent, ActionCommand, DecisionState, DiagnosticArray
+    );
+    t.registry().unwrap()
+}
+
+fn short(full: &str) -> &str {
+    full.rsplit('/').next().unwrap()
+}
+
+fn expected(base: &Base, array: Array) -> Format {
+    let element = match base {
+        Base::Message(m) => Format::TypeName(short(m).to_string()),
+        Base::Primitive(p) => match p.as_str() {
+            "bool" => Format::Bool,
+            "byte" | "uint8" | "char" => Format::U8,
+            "int8" => Format::I8,
+            "int16" => Format::I16,
+            "uint16" => Format::U16,
+            "int32" => Format::I32,
+            "uint32" => Format::U32,
+            "int64" => Format::I64,
+            "uint64" => Format::U64,
+            "float32" => Format::F32,
+            "float64" => Format::F64,
+            "string" => Format::Str,
+            other => panic!("no Rust mapping for {other}"),
+        },
+    };
+    match array {
+        Array::Single => element,
+        Array::Sequence => Format::Seq(Box::new(element)),
+        Array::Fixed(size) => Format::TupleArray {
+            content: Box::new(element),
+            size,
+        },
+    }
+}
+
+#[test]
+fn every_rust_message_matches_its_msg_file() {
+    let reg = registry();
+    let mut checked = 0;
+    for full in schema::known() {
+        let def = schema::definition(full).unwrap();
+        let Some(ContainerFormat::Struct(fields)) = reg.get(short(full)) else {
+            panic!("{full} has no Rust struct {}", short(full));
+        };
+        let rust: Vec<(String, String)> = fields
+            .iter()
+            .map(|f| (f.name.clone(), format!("{:?}", f.value)))
+            .collect();
+        let msg: Vec<(String, String)> = def
+            .fields
+            .iter()
+            .map(|f| (f.name.clone(), format!("{:?}", expected(&f.base, f.array))))
+            .collect();
+        assert_eq!(
+            rust, msg,
+            "{full}: the Rust type (left) drifted from the .msg"
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, reg.len(), "a Rust message has no .msg definition");
+}
+
+fn constants(full: &str) -> Vec<(String, i64)> {
+    schema::definition(full)
+        .unwrap()
+        .constants
+        .into_iter()
+        .map(|c| (c.name, c.value.parse().unwrap()))
+        .collect()
+}
+
+#[test]
+fn action_and_process_constants_follow_the_model() {
+    let actions: Vec<(String, i64)> = Action::ALL
+        .iter()
+        .map(|a| {
+            (
+                format!("ACTION_{}", a.name().to_uppercase()),
+                a.index() as i64,
+            )
+        })
+        .collect();
+    assert_eq!(constants("mini_decision_msgs/msg/ActionCommand"), actions);
+    assert_eq!(
+        ActionCommand::ACTION_TELL_REMINDER as usize,
+        Action::TellReminder.index()
+    );
+    assert_eq!(ActionCommand::ACTION_SLEEP as usize, Action::Sleep.index());
+
+    let processes: Vec<(String, i64)> = Process::ALL
+        .iter()
+        .map(|p| {
+            (
+                format!("PROCESS_{}", format!("{p:?}").to_uppercase()),
+                p.index() as i64,
+            )
+        })
+        .collect();
+    // The enum's CamelCase names, upper-cased without separators, against the
+    // .msg's SNAKE_CASE: compare with the underscores removed.
+    let msg: Vec<(String, i64)> = constants("mini_decision_msgs/msg/DecisionState")
+        .into_iter()
+        .map(|(n, v)| {
+            (
+                format!("PROCESS_{}", n["PROCESS_".len()..].replace('_', "")),
+                v,
+            )
+        })
+        .collect();
+    assert_eq!(msg, processes);
+    assert_eq!(
+        DecisionState::PROCESS_ENERGY as usize,
+        Process::Energy.index()
+    );
+}
+
+#[test]
+fn touch_agenda_and_diagnostic_constants_match_the_rust_ones() {
+    assert_eq!(
+        constants("mini_decision_msgs/msg/Touch"),
+        [
+            ("SENSOR_BELLY".to_string(), i64::from(Touch::SENSOR_BELLY)),
+            (
+                "SENSOR_LEFT_SHOULDER".into(),
+                Touch::SENSOR_LEFT_SHOULDER.into()
+            ),
+            (
+                "SENSOR_RIGHT_SHOULDER".into(),
+                Touch::SENSOR_RIGHT_SHOULDER.into()
+            ),
+        ]
+    );
+    use mini_decision::model::{AgendaKind, Priority};
+    assert_eq!(
+        constants("mini_decision_msgs/msg/AgendaEvent"),
+        [
+            ("KIND_ACTIVITY".to_string(), AgendaKind::Activity as i64),
+            ("KIND_REMINDER".into(), AgendaKind::Reminder as i64),
+            ("PRIORITY_LOW".into(), Priority::Low as i64),
+            ("PRIORITY_MODERATE".into(), Priority::Moderate as i64),
+            ("PRIORITY_HIGH".into(), Priority::High as i64),
+        ]
+    );
+    assert_eq!(AgendaEvent::KIND_REMINDER, AgendaKind::Reminder as u8);
+    assert_eq!(AgendaEvent::PRIORITY_HIGH, Priority::High as u8);
+    assert_eq!(
+        constants("diagnostic_msgs/msg/DiagnosticStatus"),
+        [
+            ("OK".to_string(), i64::from(DiagnosticStatus::OK)),
+            ("WARN".into(), DiagnosticStatus::WARN.into()),
+            ("ERROR".into(), DiagnosticStatus::ERROR.into()),
+            ("STALE".into(), DiagnosticStatus::STALE.into()),
+        ]
+    );
+}
