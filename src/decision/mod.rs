@@ -1,0 +1,351 @@
+//! The decision loop: one tick every period, shared by the live node and
+//! bag replay. Only the source of time and messages differs between them:
+//! both feed [`Inputs`] with messages as they arrive and call
+//! [`DecisionLoop::tick`] with the clock of the tick.
+//!
+//! A tick closes the step that the previous decision started (the robot
+//! performed that action while the inputs arrived), steps the model with what
+//! the inputs saw, and decides the next action from the new state. The
+//! policy's answer is used only when it is finite and on time; otherwise the
+//! heuristic decides that tick, and the fault is counted.
+
+pub mod inputs;
+pub mod persist;
+
+pub use inputs::{Input, InputConfig, Inputs, QueuedEvent, Rejected, Rejection};
+pub use persist::{SavedState, StateFileError};
+
+use crate::env::social_wellbeing;
+use crate::model::{Action, Derived, Model, Observation, Process, State};
+use crate::policy::onnx::OnnxPolicy;
+use crate::policy::{Heuristic, Policy, greedy};
+use crate::ros::msg;
+use std::time::{Duration, Instant};
+
+/// A policy that gives one value per action (an ONNX file, or a test
+/// double).
+pub trait ValuePolicy: Send {
+    /// A short identifier for logs and messages.
+    fn id(&self) -> &str;
+    fn values(&self, obs: &Observation) -> Result<[f32; Action::COUNT], String>;
+}
+
+impl ValuePolicy for OnnxPolicy {
+    fn id(&self) -> &str {
+        OnnxPolicy::id(self)
+    }
+
+    fn values(&self, obs: &Observation) -> Result<[f32; Action::COUNT], String> {
+        self.action_values(obs).map_err(|e| e.to_string())
+    }
+}
+
+/// The id under which the heuristic fallback decides.
+pub const HEURISTIC_ID: &str = "heuristic";
+
+/// Counters since the loop started (or since the restored state).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    pub ticks: u64,
+    /// Ticks that fell behind the clock and were skipped, not bunched.
+    pub ticks_skipped: u64,
+    /// Ticks the policy failed (error, non-finite values or overrun).
+    pub policy_faults: u64,
+    /// Ticks on which a deficit was at the model's death limit.
+    pub deficit_limit_ticks: u64,
+}
+
+struct Shadow {
+    policy: Box<dyn ValuePolicy>,
+    agreed: u64,
+    compared: u64,
+}
+
+/// What one tick produced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TickOutput {
+    /// The new command, when the action changed (or on the first tick).
+    pub command: Option<msg::ActionCommand>,
+    /// The loop's state, every tick.
+    pub state: msg::DecisionState,
+    /// Why the policy was not used this tick.
+    pub fault: Option<String>,
+    /// The process at the death limit, if any (the robot carries on).
+    pub deficit_limit: Option<Process>,
+}
+
+pub struct DecisionLoop {
+    model: Model,
+    state: State,
+    derived: Derived,
+    pub inputs: Inputs,
+    policy: Box<dyn ValuePolicy>,
+    shadow: Option<Shadow>,
+    heuristic: Heuristic,
+    /// Longest an inference may take before the heuristic decides instead;
+    /// none in replay, where wall time must not change the result.
+    deadline: Option<Duration>,
+    /// The action performed since the last tick.
+    action: Option<Action>,
+    /// The last command sent.
+    commanded: Option<Action>,
+    tick: u64,
+    pub counters: Counters,
+    social_earned: f64,
+    social_available: f64,
+}
+
+impl DecisionLoop {
+    /// Starts from the model's ideal state.
+    pub fn new(
+        model: Model,
+        policy: Box<dyn ValuePolicy>,
+        inputs: InputConfig,
+        deadline: Option<Duration>,
+    ) -> Self {
+        let state = model.ideal_state();
+        let derived = model.derive(&state);
+        DecisionLoop {
+            heuristic: Heuristic::new(&model),
+            model,
+            state,
+            derived,
+            inputs: Inputs::new(inputs),
+            policy,
+            shadow: None,
+            deadline,
+            action: None,
+            commanded: None,
+            tick: 0,
+            counters: Counters::default(),
+            social_earned: 0.0,
+            social_available: 0.0,
+        }
+    }
+
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    pub fn tick_count(&self) -> u64 {
+        self.tick
+    }
+
+    pub fn policy_id(&self) -> &str {
+        self.policy.id()
+    }
+
+    pub fn shadow_id(&self) -> Option<&str> {
+        self.shadow.as_ref().map(|s| s.policy.id())
+    }
+
+    /// Swaps the active policy (between ticks, by construction); returns
+    /// the old one.
+    pub fn set_policy(&mut self, policy: Box<dyn ValuePolicy>) -> Box<dyn ValuePolicy> {
+        std::mem::replace(&mut self.policy, policy)
+    }
+
+    /// Starts (or stops, with `None`) a shadow policy: it sees every state
+    /// the active one sees, and never acts.
+    pub fn set_shadow(&mut self, policy: Option<Box<dyn ValuePolicy>>) {
+        self.shadow = policy.map(|policy| Shadow {
+            policy,
+            agreed: 0,
+            compared: 0,
+        });
+    }
+
+    pub fn set_deadline(&mut self, deadline: Option<Duration>) {
+        self.deadline = deadline;
+    }
+
+    /// Ticks the clock passed without running (the caller skips them rather
+    /// than running them late in a burst).
+    pub fn skipped(&mut self, n: u64) {
+        self.counters.ticks_skipped += n;
+    }
+
+    /// One tick at `now_ns` (the node's clock or the bag's).
+    pub fn tick(&mut self, now_ns: i64) -> TickOutput {
+        let mut social_reward = 0.0;
+        let mut deficit_limit = None;
+        if let Some(performed) = self.action {
+            let seen = self.inputs.perceive(now_ns, &self.state, performed);
+            let t = self
+                .model
+                .step(&mut self.state, &mut self.derived, performed, &seen);
+            social_reward = t.social_reward;
+            self.social_earned += t.social_reward;
+            self.social_available += t.social_available;
+            if t.death.is_some() {
+                self.counters.deficit_limit_ticks += 1;
+            }
+            deficit_limit = t.death;
+        }
+        let obs = self.model.observe(&self.state, &self.derived);
+        let (action, values, fault) = self.decide(&obs);
+        let fallback = fault.is_some();
+        if fallback {
+            self.counters.policy_faults += 1;
+        }
+        let shadow_action = self.shadow.as_mut().map(|s| {
+            let a = s
+                .policy
+                .values(&obs)
+                .ok()
+                .filter(|v| v.iter().all(|x| x.is_finite()))
+                .map(|v| Action::ALL[greedy(&v)]);
+            s.compared += 1;
+            if a == Some(action) {
+                s.agreed += 1;
+            }
+            a
+        });
+        self.action = Some(action);
+        self.tick += 1;
+        self.counters.ticks += 1;
+        let policy_id = if fallback {
+            HEURISTIC_ID.to_string()
+        } else {
+            self.policy.id().to_string()
+        };
+        let header = msg::Header::at(now_ns, "");
+        let command = (self.commanded != Some(action)).then(|| {
+            self.commanded = Some(action);
+            msg::ActionCommand {
+                header: header.clone(),
+                action: action.index() as u8,
+                action_name: action.name().to_string(),
+                tick: self.tick,
+                action_values: values.map(|v| v.to_vec()).unwrap_or_default(),
+                policy_id: policy_id.clone(),
+                fallback,
+            }
+        });
+        let stale = self.inputs.staleness(now_ns);
+        let (agenda_kind, agenda_priority) = self
+            .state
+            .agenda
+            .map_or((0, 0), |e| (e.kind as u8, e.priority as u8));
+        let state = msg::DecisionState {
+            header,
+            tick: self.tick,
+            processes: self.state.values,
+            deficits: self.derived.deficits,
+            motivations: self.derived.motivations,
+            dominant_motivation: self.derived.dominant.index() as u8,
+            light: self.state.light,
+            user: self.state.user,
+            agenda_kind,
+            agenda_priority,
+            agenda_queued: self.inputs.queued().len() as u32,
+            physiological_wellbeing: self.derived.phys_wb,
+            social_reward,
+            social_wellbeing: social_wellbeing(self.social_earned, self.social_available),
+            action: action.index() as u8,
+            action_name: action.name().to_string(),
+            policy_id,
+            fallback,
+            shadow_policy_id: self
+                .shadow
+                .as_ref()
+                .map(|s| s.policy.id().to_string())
+                .unwrap_or_default(),
+            shadow_action: shadow_action
+                .flatten()
+                .map_or(Action::Wait.index() as u8, |a| a.index() as u8),
+            shadow_agreement: self.shadow_agreement().unwrap_or(0.0),
+            face_stale: stale.face,
+            light_stale: stale.light,
+            ticks_skipped: self.counters.ticks_skipped,
+            policy_faults: self.counters.policy_faults,
+            inputs_rejected: self.inputs.rejected.total(),
+        };
+        TickOutput {
+            command,
+            state,
+            fault,
+            deficit_limit,
+        }
+    }
+
+    /// The fraction of ticks on which the shadow chose the active action.
+    pub fn shadow_agreement(&self) -> Option<f64> {
+        self.shadow
+            .as_ref()
+            .filter(|s| s.compared > 0)
+            .map(|s| s.agreed as f64 / s.compared as f64)
+    }
+
+    fn decide(
+        &mut self,
+        obs: &Observation,
+    ) -> (Action, Option<[f32; Action::COUNT]>, Option<String>) {
+        let started = Instant::now();
+        let result = self.policy.values(obs);
+        let elapsed = started.elapsed();
+        let fault = match &result {
+            Err(e) => Some(e.clone()),
+            Ok(v) if !v.iter().all(|x| x.is_finite()) => Some(format!(
+                "policy {} gave non-finite values {v:?}",
+                self.policy.id()
+            )),
+            Ok(_) => self.deadline.filter(|d| elapsed > *d).map(|d| {
+                format!(
+                    "policy {} took {} us, over the {} us deadline",
+                    self.policy.id(),
+                    elapsed.as_micros(),
+                    d.as_micros()
+                )
+            }),
+        };
+        match (result, fault) {
+            (Ok(v), None) => (Action::ALL[greedy(&v)], Some(v), None),
+            (_, fault) => (self.heuristic.act(obs), None, fault),
+        }
+    }
+
+    /// What must survive a restart.
+    pub fn snapshot(&self, model_config_sha256: &str) -> SavedState {
+        SavedState {
+            version: persist::VERSION,
+            model_config_sha256: model_config_sha256.to_string(),
+            tick: self.tick,
+            values: self.state.values,
+            light: self.state.light,
+            user: self.state.user,
+            agenda: self.state.agenda.map(|e| QueuedEvent {
+                kind: e.kind as u8,
+                priority: e.priority as u8,
+                id: String::new(),
+            }),
+            queue: self.inputs.queued().iter().cloned().collect(),
+            social_earned: self.social_earned,
+            social_available: self.social_available,
+            action: self.action.map(|a| a.index() as u8),
+        }
+    }
+
+    /// Continues from a saved state (already validated by
+    /// [`SavedState::validate`]).
+    pub fn restore(&mut self, saved: &SavedState) {
+        self.tick = saved.tick;
+        self.state = State {
+            values: saved.values,
+            light: saved.light,
+            user: saved.user,
+            agenda: saved.agenda.as_ref().and_then(QueuedEvent::event),
+        };
+        self.derived = self.model.derive(&self.state);
+        self.inputs.restore_queue(saved.queue.clone());
+        self.social_earned = saved.social_earned;
+        self.social_available = saved.social_available;
+        self.action = saved.action.and_then(|a| Action::from_index(a.into()));
+        // The behaviour layer may have restarted too: send the command again.
+        self.commanded = None;
+    }
+}

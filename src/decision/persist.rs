@@ -1,0 +1,116 @@
+//! The state that survives a restart: biological state, stimuli, pending
+//! and queued agenda events, saved atomically (write, sync, rename) so that
+//! a crash leaves either the old file or the new one, never half of one.
+
+use super::inputs::QueuedEvent;
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+pub const VERSION: u32 = 1;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SavedState {
+    pub version: u32,
+    /// The model configuration the state was computed with.
+    pub model_config_sha256: String,
+    pub tick: u64,
+    pub values: [f64; 7],
+    pub light: f64,
+    pub user: f64,
+    pub agenda: Option<QueuedEvent>,
+    pub queue: Vec<QueuedEvent>,
+    pub social_earned: f64,
+    pub social_available: f64,
+    /// The action being performed when the state was saved.
+    pub action: Option<u8>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum StateFileError {
+    #[error("state file {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("state file {path}: {problem}")]
+    Invalid { path: PathBuf, problem: String },
+}
+
+impl SavedState {
+    /// Values a running model could have produced.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.version != VERSION {
+            return Err(format!(
+                "version {} (this build reads {VERSION})",
+                self.version
+            ));
+        }
+        let in_range = |v: f64| v.is_finite() && (0.0..=100.0).contains(&v);
+        if !self.values.iter().all(|&v| in_range(v)) {
+            return Err(format!("process values {:?} outside 0..100", self.values));
+        }
+        if !in_range(self.light) || !in_range(self.user) {
+            return Err("light or user intensity outside 0..100".into());
+        }
+        if !(self.social_earned.is_finite()
+            && self.social_available.is_finite()
+            && self.social_earned >= 0.0
+            && self.social_available >= 0.0)
+        {
+            return Err("social totals must be finite and non-negative".into());
+        }
+        if let Some(e) = &self.agenda
+            && e.event().is_none()
+        {
+            return Err(format!(
+                "pending agenda event {e:?} is not a valid kind/priority"
+            ));
+        }
+        if self
+            .action
+            .is_some_and(|a| usize::from(a) >= crate::model::Action::COUNT)
+        {
+            return Err(format!("action {:?} out of range", self.action));
+        }
+        Ok(())
+    }
+
+    /// Reads and validates a state file.
+    pub fn load(path: &Path) -> Result<SavedState, StateFileError> {
+        let text = std::fs::read_to_string(path).map_err(|source| StateFileError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let invalid = |problem: String| StateFileError::Invalid {
+            path: path.to_path_buf(),
+            problem,
+        };
+        let state: SavedState = serde_json::from_str(&text).map_err(|e| invalid(e.to_string()))?;
+        state.validate().map_err(invalid)?;
+        Ok(state)
+    }
+
+    /// Writes the state next to `path`, syncs it, then renames it over
+    /// `path`.
+    pub fn save(&self, path: &Path) -> Result<(), StateFileError> {
+        let io = |source| StateFileError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(io)?;
+        }
+        let mut tmp = path.as_os_str().to_owned();
+        tmp.push(".tmp");
+        let tmp = PathBuf::from(tmp);
+        let json = serde_json::to_vec_pretty(self).expect("plain data serialises");
+        let mut f = std::fs::File::create(&tmp).map_err(io)?;
+        f.write_all(&json).map_err(io)?;
+        f.sync_all().map_err(io)?;
+        drop(f);
+        std::fs::rename(&tmp, path).map_err(io)?;
+        Ok(())
+    }
+}

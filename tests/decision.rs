@@ -1,0 +1,383 @@
+//! The decision loop shared by the node and replay: inputs, faults,
+//! commands, shadow policies and the saved state.
+
+use mini_decision::decision::*;
+use mini_decision::model::{Action, Model, ModelConfig, Observation};
+use mini_decision::policy::onnx::OnnxPolicy;
+use mini_decision::policy::{Heuristic, Policy};
+use mini_decision::ros::msg;
+use std::time::Duration;
+
+const S: i64 = 1_000_000_000;
+
+fn model() -> Model {
+    Model::new(ModelConfig::default())
+}
+
+/// Prefers one action, or answers with a fixed problem.
+struct Fixed {
+    id: String,
+    answer: Result<[f32; Action::COUNT], String>,
+    delay: Duration,
+}
+
+fn prefers(a: Action) -> Box<Fixed> {
+    let mut v = [0.0; Action::COUNT];
+    v[a.index()] = 1.0;
+    Box::new(Fixed {
+        id: format!("prefers-{a}"),
+        answer: Ok(v),
+        delay: Duration::ZERO,
+    })
+}
+
+impl ValuePolicy for Fixed {
+    fn id(&self) -> &str {
+        &self.id
+    }
+    fn values(&self, _: &Observation) -> Result<[f32; Action::COUNT], String> {
+        std::thread::sleep(self.delay);
+        self.answer.clone()
+    }
+}
+
+fn looped(policy: Box<dyn ValuePolicy>) -> DecisionLoop {
+    DecisionLoop::new(model(), policy, InputConfig::default(), None)
+}
+
+fn faces(score: f64, stamp_ns: i64) -> Input {
+    let det = msg::Detection2D {
+        results: vec![msg::ObjectHypothesisWithPose {
+            hypothesis: msg::ObjectHypothesis {
+                class_id: "face".into(),
+                score,
+            },
+            ..Default::default()
+        }],
+        ..Default::default()
+    };
+    Input::Faces(msg::Detection2DArray {
+        header: msg::Header::at(stamp_ns, "camera"),
+        detections: vec![det],
+    })
+}
+
+fn lux(v: f64, stamp_ns: i64) -> Input {
+    Input::Light(msg::Illuminance {
+        header: msg::Header::at(stamp_ns, "light"),
+        illuminance: v,
+        variance: 0.0,
+    })
+}
+
+fn agenda(kind: u8, priority: u8) -> Input {
+    Input::Agenda(msg::AgendaEvent {
+        kind,
+        priority,
+        id: "e1".into(),
+        ..Default::default()
+    })
+}
+
+#[test]
+fn the_first_tick_commands_and_later_ones_only_on_change() {
+    let mut l = looped(prefers(Action::Talk));
+    let t1 = l.tick(0);
+    let c = t1.command.expect("first tick sends a command");
+    assert_eq!((c.action, c.action_name.as_str(), c.tick), (4, "talk", 1));
+    assert_eq!(c.policy_id, "prefers-talk");
+    assert_eq!(c.action_values.len(), 10);
+    assert!(!c.fallback);
+    assert!(l.tick(S / 2).command.is_none());
+    l.set_policy(prefers(Action::Sleep));
+    let t3 = l.tick(S);
+    assert_eq!(t3.command.unwrap().action, 0);
+    assert_eq!(t3.state.tick, 3);
+    assert_eq!(t3.state.action_name, "sleep");
+}
+
+#[test]
+fn a_nan_an_error_or_an_overrun_falls_back_to_the_heuristic() {
+    let m = model();
+    let mut heuristic = Heuristic::new(&m);
+    let cases: Vec<(Box<dyn ValuePolicy>, Option<Duration>, &str)> = vec![
+        (
+            Box::new(Fixed {
+                id: "nan".into(),
+                answer: Ok([f32::NAN; 10]),
+                delay: Duration::ZERO,
+            }),
+            None,
+            "non-finite",
+        ),
+        (
+            Box::new(Fixed {
+                id: "broken".into(),
+                answer: Err("inference failed: boom".into()),
+                delay: Duration::ZERO,
+            }),
+            None,
+            "boom",
+        ),
+        (
+            Box::new(Fixed {
+                id: "slow".into(),
+                answer: Ok([0.0; 10]),
+                delay: Duration::from_millis(30),
+            }),
+            Some(Duration::from_millis(1)),
+            "deadline",
+        ),
+    ];
+    for (policy, deadline, why) in cases {
+        let mut l = DecisionLoop::new(model(), policy, InputConfig::default(), deadline);
+        for k in 0..3 {
+            let out = l.tick(k * S / 2);
+            // The tick decided on the state it had just stepped to.
+            let obs = m.observe(l.state(), &m.derive(l.state()));
+            assert!(
+                out.fault.as_deref().unwrap().contains(why),
+                "{:?}",
+                out.fault
+            );
+            assert!(out.state.fallback);
+            assert_eq!(out.state.policy_id, HEURISTIC_ID);
+            assert_eq!(out.state.action as usize, heuristic.act(&obs).index());
+            assert_eq!(out.state.policy_faults, k as u64 + 1);
+        }
+    }
+}
+
+#[test]
+fn bad_messages_are_dropped_counted_and_the_tick_goes_on() {
+    let mut l = looped(prefers(Action::Wait));
+    let now = 100 * S;
+    let mut bad = vec![
+        lux(f64::NAN, now),
+        lux(-3.0, now),
+        lux(f64::INFINITY, now),
+        Input::Touch(msg::Touch {
+            sensor: 7,
+            pressed: true,
+            ..Default::default()
+        }),
+        agenda(9, 1),
+        agenda(1, 0),
+        faces(0.9, now + 10 * S),
+    ];
+    let expected = [
+        Rejection::BadValue,
+        Rejection::BadValue,
+        Rejection::BadValue,
+        Rejection::UnknownConstant,
+        Rejection::UnknownConstant,
+        Rejection::UnknownConstant,
+        Rejection::FutureStamp,
+    ];
+    for (input, why) in bad.drain(..).zip(expected) {
+        assert_eq!(l.inputs.receive(now, input), Err(why));
+    }
+    // Out of order: an older stamp after a newer one on the same stream.
+    assert_eq!(l.inputs.receive(now, lux(200.0, now)), Ok(()));
+    assert_eq!(
+        l.inputs.receive(now, lux(200.0, now - S)),
+        Err(Rejection::OutOfOrder)
+    );
+    l.inputs.undecodable();
+    let out = l.tick(now);
+    assert_eq!(out.state.inputs_rejected, 9);
+    assert_eq!(l.inputs.rejected.bad_value, 3);
+    assert_eq!(l.inputs.rejected.undecodable, 1);
+    assert!(out.command.is_some());
+}
+
+#[test]
+fn a_flood_of_agenda_events_is_capped() {
+    let mut l = looped(prefers(Action::Wait));
+    let cap = InputConfig::default().agenda_queue_max;
+    let mut refused = 0;
+    for _ in 0..cap + 10 {
+        if l.inputs.receive(0, agenda(1, 2)) == Err(Rejection::QueueFull) {
+            refused += 1;
+        }
+    }
+    assert_eq!(refused, 10);
+    let out = l.tick(0);
+    assert_eq!(out.state.agenda_queued, cap as u32);
+}
+
+#[test]
+fn faces_time_out_and_light_goes_stale_but_is_kept() {
+    let m = model();
+    let mut l = looped(prefers(Action::Wait));
+    l.tick(0);
+    l.inputs.receive(0, lux(400.0, 0)).unwrap();
+    l.inputs.receive(0, faces(0.9, 0)).unwrap();
+    let out = l.tick(S / 2);
+    assert!(!out.state.face_stale && !out.state.light_stale);
+    assert_eq!(out.state.light, 80.0, "400 lux of a 500 lux full scale");
+    let user_after_face = out.state.user;
+    assert!(
+        user_after_face > 0.0,
+        "a fresh face raises the user intensity"
+    );
+    // Silence: 10 s later the face stream has timed out, light is stale.
+    let mut user = user_after_face;
+    for k in 2..22 {
+        let out = l.tick(k * S / 2);
+        if k * S / 2 > S {
+            assert!(out.state.face_stale);
+            assert!(out.state.user <= user, "no face: the user fades");
+        }
+        user = out.state.user;
+    }
+    let out = l.tick(11 * S);
+    assert!(out.state.light_stale);
+    assert_eq!(out.state.light, 80.0, "a stale light keeps its value");
+    let _ = m;
+}
+
+#[test]
+fn a_touch_during_request_affect_is_the_affect() {
+    let m = model();
+    let mut inputs = Inputs::new(InputConfig::default());
+    let state = m.ideal_state();
+    assert!(
+        !inputs
+            .perceive(0, &state, Action::RequestAffect)
+            .action_succeeded
+    );
+    inputs
+        .receive(
+            0,
+            Input::Touch(msg::Touch {
+                sensor: msg::Touch::SENSOR_BELLY,
+                pressed: true,
+                ..Default::default()
+            }),
+        )
+        .unwrap();
+    assert!(
+        inputs
+            .perceive(S, &state, Action::RequestAffect)
+            .action_succeeded
+    );
+    // Consumed by that tick.
+    assert!(
+        !inputs
+            .perceive(2 * S, &state, Action::RequestAffect)
+            .action_succeeded
+    );
+    assert!(
+        inputs
+            .perceive(2 * S, &state, Action::Talk)
+            .action_succeeded
+    );
+}
+
+#[test]
+fn agenda_events_wait_while_one_is_pending() {
+    let mut l = looped(prefers(Action::Wait));
+    l.inputs.receive(0, agenda(1, 3)).unwrap();
+    l.inputs.receive(0, agenda(2, 1)).unwrap();
+    l.tick(0);
+    let out = l.tick(S / 2);
+    assert_eq!((out.state.agenda_kind, out.state.agenda_priority), (1, 3));
+    assert_eq!(out.state.agenda_queued, 1);
+    let out = l.tick(S);
+    assert_eq!(
+        out.state.agenda_kind, 1,
+        "waiting never serves the activity"
+    );
+    assert_eq!(out.state.agenda_queued, 1);
+}
+
+#[test]
+fn a_shadow_policy_is_compared_and_never_acts() {
+    let mut l = looped(prefers(Action::Talk));
+    l.set_shadow(Some(prefers(Action::Sleep)));
+    for k in 0..4 {
+        let out = l.tick(k * S / 2);
+        assert_eq!(out.state.action_name, "talk");
+        assert_eq!(out.state.shadow_action, 0);
+        assert_eq!(out.state.shadow_policy_id, "prefers-sleep");
+    }
+    assert_eq!(l.shadow_agreement(), Some(0.0));
+    l.set_shadow(Some(prefers(Action::Talk)));
+    l.tick(2 * S);
+    assert_eq!(l.shadow_agreement(), Some(1.0));
+}
+
+#[test]
+fn the_same_messages_give_the_same_decisions() {
+    let policy = || Box::new(OnnxPolicy::shipped().unwrap()) as Box<dyn ValuePolicy>;
+    let run = || {
+        let mut l = looped(policy());
+        let mut outs = Vec::new();
+        for k in 0..400i64 {
+            let now = k * S / 2;
+            if k % 3 == 0 {
+                l.inputs
+                    .receive(now, faces(if k % 60 < 30 { 0.9 } else { 0.1 }, now))
+                    .ok();
+            }
+            if k % 10 == 0 {
+                l.inputs
+                    .receive(now, lux(if k % 200 < 100 { 300.0 } else { 10.0 }, now))
+                    .ok();
+            }
+            if k % 50 == 0 {
+                l.inputs
+                    .receive(now, agenda(1 + (k as u8 / 50) % 2, 2))
+                    .ok();
+            }
+            outs.push(l.tick(now));
+        }
+        outs
+    };
+    let a = run();
+    assert_eq!(a, run());
+    let actions: std::collections::BTreeSet<u8> = a.iter().map(|o| o.state.action).collect();
+    assert!(
+        actions.len() >= 3,
+        "the policy reacts to its inputs: {actions:?}"
+    );
+}
+
+#[test]
+fn the_state_survives_a_restart() {
+    let dir = std::env::temp_dir().join(format!("mini-decision-state-{}", std::process::id()));
+    let path = dir.join("state.json");
+    let mut l = looped(prefers(Action::Talk));
+    l.inputs.receive(0, agenda(2, 3)).unwrap();
+    l.inputs.receive(0, agenda(1, 1)).unwrap();
+    for k in 0..50 {
+        l.tick(k * S / 2);
+    }
+    let saved = l.snapshot("abc");
+    saved.save(&path).unwrap();
+    let loaded = SavedState::load(&path).unwrap();
+    assert_eq!(loaded, saved);
+    let mut r = looped(prefers(Action::Talk));
+    r.restore(&loaded);
+    assert_eq!(r.state(), l.state());
+    assert_eq!(r.tick_count(), 50);
+    let (a, b) = (l.tick(25 * S), r.tick(25 * S));
+    assert_eq!(a.state.processes, b.state.processes);
+    assert_eq!(b.state.tick, 51);
+    assert!(b.command.is_some(), "a restarted node re-sends its command");
+    assert_eq!(a.state.agenda_queued, b.state.agenda_queued);
+
+    // A corrupt or out-of-range file is refused with its path and reason.
+    std::fs::write(&path, "{\"version\": 1, \"tick\": ").unwrap();
+    let e = SavedState::load(&path).unwrap_err().to_string();
+    assert!(e.contains("state.json"), "{e}");
+    let mut bad = saved.clone();
+    bad.values[2] = f64::NAN;
+    assert!(bad.validate().is_err());
+    bad = saved.clone();
+    bad.values[2] = 140.0;
+    assert!(bad.validate().unwrap_err().contains("outside"));
+    assert!(SavedState::load(&dir.join("missing.json")).is_err());
+    std::fs::remove_dir_all(&dir).ok();
+}
