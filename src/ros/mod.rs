@@ -1,4 +1,8 @@
-//! ROS 2: the messages the node speaks and their `.msg` schemas.
+//! ROS 2: the messages the node speaks and their `.msg` schemas, the
+//! command-line conventions of ROS nodes, the node's parameters, and the
+//! node itself.
 
+pub mod args;
 pub mod msg;
+pub mod params;
 pub mod schema;

@@ -1,0 +1,44 @@
+# The node's ROS 2 parameters, as a standard ROS 2 parameters file:
+#   mini-decision node --ros-args --params-file config/node.yaml
+# Every value below is the built-in default; `ros2 param list /mini_decision`
+# shows the same names, and `ros2 param set` changes them live where noted.
+mini_decision:
+  ros__parameters:
+    # Active policy (live): relative to models_dir, or absolute inside it.
+    # Empty: the policy embedded in the binary (models/rainbow.onnx).
+    policy_path: ""
+    # Candidate policy evaluated beside the active one, never acting (live).
+    shadow_policy_path: ""
+    # Policy files are accepted only from under this directory.
+    models_dir: models
+    # Model tables (config/model.yaml format); empty: the embedded default.
+    model_config: ""
+    # Decision period (live).
+    tick_period_s: 0.5
+    # Slower inference falls back to the heuristic for that tick (live).
+    inference_deadline_ms: 5.0
+    # A face counts when a detection's best score reaches this (live).
+    face_score_threshold: 0.5
+    # A face stream silent this long counts as no face (live).
+    face_timeout_s: 1.0
+    # A light stream silent this long is reported stale; its value is kept (live).
+    light_timeout_s: 5.0
+    # Lux that map to light intensity 100 (live).
+    lux_full_scale: 500.0
+    # Messages stamped further ahead of the clock are dropped (live).
+    max_future_stamp_s: 1.0
+    # Agenda events waiting beyond this many are refused (live).
+    agenda_queue_max: 32
+    # Saved state; empty: $ROS_HOME/mini_decision/state.json (~/.ros/...).
+    state_file: ""
+    # Save the state every this many ticks, and on shutdown.
+    save_every_ticks: 20
+    diagnostics_period_s: 1.0
+    # Topic names before remapping (-r from:=to also works).
+    topics:
+      faces: /mini/faces
+      light: /mini/light
+      touch: /mini/touch
+      agenda: /mini/agenda
+      action: /mini/decision/action
+      state: /mini/decision/state
