@@ -1,5 +1,6 @@
 //! Subcommands and the options they share.
 
+mod node;
 mod policy;
 mod sim;
 mod train;
@@ -28,6 +29,8 @@ enum Command {
     Sim(sim::SimArgs),
     /// Train one algorithm on the simulated world and export its policy.
     Train(train::TrainArgs),
+    /// Run the ROS 2 node (accepts --ros-args as `ros2 run` passes them).
+    Node(node::NodeArgs),
     /// Work with ONNX policy files.
     #[command(subcommand)]
     Policy(policy::PolicyCommand),
@@ -75,7 +78,9 @@ impl SimWorldArgs {
 }
 
 pub fn run() -> Result<()> {
-    match Cli::parse().command {
+    let (own, ros) = mini_decision::ros::args::RosArgs::split(std::env::args());
+    match Cli::parse_from(own).command {
+        Command::Node(args) => node::run(&args, &ros),
         Command::Sim(args) => sim::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Policy(cmd) => policy::run(&cmd),

@@ -175,6 +175,11 @@ impl Inputs {
         &self.config
     }
 
+    /// New thresholds and timeouts (live parameter changes).
+    pub fn set_config(&mut self, config: InputConfig) {
+        self.config = config;
+    }
+
     /// Checks one message received at `now_ns` and keeps it, or says why not
     /// (and counts the reason).
     pub fn receive(&mut self, now_ns: i64, input: Input) -> Result<(), Rejection> {

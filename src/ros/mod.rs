@@ -4,5 +4,7 @@
 
 pub mod args;
 pub mod msg;
+pub mod node;
 pub mod params;
 pub mod schema;
+pub mod sim_robot;

@@ -355,7 +355,7 @@ mod tests {
             "/**:\n  ros__parameters:\n    tick_period_s: 1.0\nmini_decision:\n  ros__parameters:\n    face_timeout_s: 2.0\n    topics.faces: /cam/faces\n",
         );
         let cfg = NodeConfig::load(
-            &[p.clone()],
+            std::slice::from_ref(&p),
             &[
                 ("tick_period_s".into(), "0.25".into()),
                 ("topics.light".into(), "/lux".into()),
@@ -381,7 +381,7 @@ mod tests {
             NodeConfig::load(&[], &[("face_timeout_s".into(), "soon".into())], "/n").unwrap_err();
         assert!(e.to_string().contains("face_timeout_s"), "{e}");
         let p = write("mini_decision:\n  tick_period_s: 1\n");
-        let e = NodeConfig::load(&[p.clone()], &[], "/mini_decision").unwrap_err();
+        let e = NodeConfig::load(std::slice::from_ref(&p), &[], "/mini_decision").unwrap_err();
         assert!(e.to_string().contains("ros__parameters"), "{e}");
         std::fs::remove_file(p).ok();
     }
