@@ -1,0 +1,332 @@
+//! The node over real DDS on this machine: test nodes in this process
+//! publish sensor messages, read the node's outputs and call its parameter
+//! services. Each test uses its own ROS domain so they run side by side.
+
+use futures::StreamExt;
+use mini_decision::policy::onnx::OnnxPolicy;
+use mini_decision::ros::args::RosArgs;
+use mini_decision::ros::msg;
+use mini_decision::ros::node::{self, *};
+use mini_decision::ros::params::NodeConfig;
+use ros2_client::rcl_interfaces::{SetParametersRequest, SetParametersResponse};
+use ros2_client::{
+    Context, ContextOptions, Name, Node, NodeName, NodeOptions, Parameter, ParameterValue,
+    ServiceMapping, ServiceTypeName,
+};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+use tokio::sync::watch;
+use tokio::time::{sleep, timeout};
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mini-loopback-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn config(dir: &Path) -> NodeConfig {
+    NodeConfig {
+        tick_period_s: 0.1,
+        state_file: dir.join("state.json").display().to_string(),
+        models_dir: dir.join("models").display().to_string(),
+        ..NodeConfig::default()
+    }
+}
+
+fn options(cfg: NodeConfig, domain_id: u16, max_ticks: Option<u64>) -> RunOptions {
+    RunOptions {
+        config: cfg,
+        ros: RosArgs::default(),
+        domain_id,
+        max_ticks,
+        status_line: false,
+    }
+}
+
+fn tester(domain_id: u16) -> Node {
+    Context::with_options(ContextOptions::new().domain_id(domain_id))
+        .unwrap()
+        .new_node(
+            NodeName::new("/", "tester").unwrap(),
+            NodeOptions::new()
+                .enable_rosout(false)
+                .start_parameter_services(false),
+        )
+        .unwrap()
+}
+
+fn name(n: &str) -> Name {
+    Name::parse(n).unwrap()
+}
+
+fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap()
+}
+
+fn face_msg(score: f64) -> msg::Detection2DArray {
+    msg::Detection2DArray {
+        header: msg::Header::at(now_ns(), "camera"),
+        detections: vec![msg::Detection2D {
+            results: vec![msg::ObjectHypothesisWithPose {
+                hypothesis: msg::ObjectHypothesis {
+                    class_id: "face".into(),
+                    score,
+                },
+                ..Default::default()
+            }],
+            ..Default::default()
+        }],
+    }
+}
+
+#[test]
+fn sensors_in_commands_and_states_out_and_a_late_joiner_gets_the_action() {
+    let dir = temp_dir("io");
+    let rt = runtime();
+    rt.block_on(async {
+        let (stop, stopped) = watch::channel(false);
+        let mut stop_rx = stopped.clone();
+        let node = node::run(options(config(&dir), 161, None), async move {
+            let _ = stop_rx.wait_for(|s| *s).await;
+        });
+        let test = async {
+            let mut t = tester(161);
+            let faces = advertise::<msg::Detection2DArray>(
+                &mut t,
+                &name("/mini/faces"),
+                FACES_TYPE,
+                sensor_qos(),
+            )
+            .unwrap();
+            let light = advertise::<msg::Illuminance>(
+                &mut t,
+                &name("/mini/light"),
+                LIGHT_TYPE,
+                sensor_qos(),
+            )
+            .unwrap();
+            let states = subscribe::<msg::DecisionState>(
+                &mut t,
+                &name("/mini/decision/state"),
+                STATE_TYPE,
+                reliable_qos(10),
+            )
+            .unwrap();
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            let mut states = std::pin::pin!(states.async_stream());
+            let mut last: Option<msg::DecisionState> = None;
+            let mut ticks = Vec::new();
+            let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+            while tokio::time::Instant::now() < deadline {
+                let _ = faces.publish(face_msg(0.95));
+                let _ = light.publish(msg::Illuminance {
+                    header: msg::Header::at(now_ns(), "light"),
+                    illuminance: 400.0,
+                    variance: 0.0,
+                });
+                if let Ok(Some(Ok((s, _)))) =
+                    timeout(Duration::from_millis(50), states.next()).await
+                {
+                    ticks.push(s.tick);
+                    let done = s.user > 20.0 && s.light == 80.0;
+                    last = Some(s);
+                    if done {
+                        break;
+                    }
+                }
+            }
+            let last = last.expect("the node published its state");
+            assert!(
+                last.user > 20.0,
+                "faces drove the user intensity: {}",
+                last.user
+            );
+            assert_eq!(last.light, 80.0, "400 lux of 500 full scale");
+            assert!(!last.face_stale && !last.light_stale);
+            assert!(
+                ticks.windows(2).all(|w| w[0] < w[1]),
+                "ticks increase: {ticks:?}"
+            );
+
+            // A behaviour layer that starts now still gets the current command.
+            let late = subscribe::<msg::ActionCommand>(
+                &mut t,
+                &name("/mini/decision/action"),
+                ACTION_TYPE,
+                latched_qos(),
+            )
+            .unwrap();
+            let (cmd, _) = timeout(Duration::from_secs(10), late.async_take())
+                .await
+                .expect("a late joiner receives the latched command")
+                .unwrap();
+            assert_eq!(
+                cmd.action_name,
+                mini_decision::model::Action::from_index(cmd.action.into())
+                    .unwrap()
+                    .name()
+            );
+            assert_eq!(cmd.action_values.len(), 10);
+            let _ = stop.send(true);
+        };
+        let (summary, ()) = tokio::join!(node, test);
+        let summary = summary.unwrap();
+        assert!(summary.ticks > 0 && summary.commands > 0);
+        assert_eq!(summary.policy_faults, 0);
+    });
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+async fn set_param(
+    t: &Node,
+    client: &ros2_client::service::Client<SetParametersRequest, SetParametersResponse>,
+    name: &str,
+    value: &str,
+) -> (bool, String) {
+    client.wait_for_service(t).await;
+    let req = SetParametersRequest {
+        parameter: vec![
+            Parameter {
+                name: name.into(),
+                value: ParameterValue::String(value.into()),
+            }
+            .into(),
+        ],
+    };
+    let id = client.async_send_request(req).await.unwrap();
+    let resp = timeout(Duration::from_secs(10), client.async_receive_response(id))
+        .await
+        .expect("the parameter service answers")
+        .unwrap();
+    let r = &resp.results[0];
+    (r.successful, r.reason.clone())
+}
+
+/// Reads states until `want` decides; returns that tick.
+async fn until_policy<S>(states: &mut S, want: &str) -> u64
+where
+    S: futures::Stream<
+            Item = ros2_client::ReadResult<(msg::DecisionState, ros2_client::MessageInfo)>,
+        > + Unpin,
+{
+    loop {
+        let (s, _) = states.next().await.unwrap().unwrap();
+        if s.policy_id == want {
+            return s.tick;
+        }
+    }
+}
+
+#[test]
+fn a_valid_policy_swaps_in_and_an_invalid_one_is_refused() {
+    let dir = temp_dir("swap");
+    let models = dir.join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    std::fs::copy(root.join("rainbow.onnx"), models.join("rainbow.onnx")).unwrap();
+    std::fs::copy(root.join("ddqn.onnx"), models.join("ddqn.onnx")).unwrap();
+    std::fs::write(models.join("corrupt.onnx"), b"not a protobuf").unwrap();
+    std::fs::copy(root.join("ddqn.onnx"), dir.join("outside.onnx")).unwrap();
+    let rainbow = OnnxPolicy::load(&models.join("rainbow.onnx"))
+        .unwrap()
+        .id()
+        .to_string();
+    let ddqn = OnnxPolicy::load(&models.join("ddqn.onnx"))
+        .unwrap()
+        .id()
+        .to_string();
+    let mut cfg = config(&dir);
+    cfg.policy_path = "rainbow.onnx".into();
+    let rt = runtime();
+    rt.block_on(async {
+        let (stop, stopped) = watch::channel(false);
+        let mut stop_rx = stopped.clone();
+        let node = node::run(options(cfg, 162, None), async move {
+            let _ = stop_rx.wait_for(|s| *s).await;
+        });
+        let test = async {
+            let mut t = tester(162);
+            let states = subscribe::<msg::DecisionState>(
+                &mut t,
+                &name("/mini/decision/state"),
+                STATE_TYPE,
+                reliable_qos(10),
+            )
+            .unwrap();
+            let qos = reliable_qos(1);
+            let client = t
+                .create_client::<SetParametersRequest, SetParametersResponse>(
+                    ServiceMapping::Enhanced,
+                    &Name::new("/mini_decision", "set_parameters").unwrap(),
+                    &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
+                    qos.clone(),
+                    qos,
+                )
+                .unwrap();
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            let mut states = std::pin::pin!(states.async_stream());
+            timeout(Duration::from_secs(20), until_policy(&mut states, &rainbow))
+                .await
+                .expect("starts on rainbow");
+
+            let (ok, reason) = set_param(&t, &client, "policy_path", "ddqn.onnx").await;
+            assert!(ok, "{reason}");
+            timeout(Duration::from_secs(10), until_policy(&mut states, &ddqn))
+                .await
+                .expect("ddqn decides after the swap");
+
+            for (bad, why) in [
+                ("corrupt.onnx", "corrupt.onnx"),
+                ("missing.onnx", "missing.onnx"),
+                ("../outside.onnx", "only files under"),
+            ] {
+                let (ok, reason) = set_param(&t, &client, "policy_path", bad).await;
+                assert!(!ok, "{bad} was accepted");
+                assert!(reason.contains(why), "{bad}: {reason}");
+            }
+            // The refused files changed nothing: ddqn still decides.
+            sleep(Duration::from_millis(300)).await;
+            timeout(Duration::from_secs(10), until_policy(&mut states, &ddqn))
+                .await
+                .expect("ddqn still decides");
+            let (ok, reason) = set_param(&t, &client, "models_dir", "/tmp").await;
+            assert!(!ok && reason.contains("restart"), "{reason}");
+            let _ = stop.send(true);
+        };
+        let (summary, ()) = tokio::join!(node, test);
+        assert_eq!(summary.unwrap().policy_id, ddqn);
+    });
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_restart_restores_the_saved_state() {
+    let dir = temp_dir("restart");
+    let rt = runtime();
+    let run = |ticks| {
+        rt.block_on(node::run(
+            options(config(&dir), 163, Some(ticks)),
+            std::future::pending(),
+        ))
+        .unwrap()
+    };
+    let first = run(5);
+    assert_eq!(first.ticks, 5);
+    let saved = mini_decision::decision::SavedState::load(&dir.join("state.json")).unwrap();
+    assert_eq!(saved.tick, 5);
+    run(3);
+    let saved = mini_decision::decision::SavedState::load(&dir.join("state.json")).unwrap();
+    assert_eq!(saved.tick, 8, "the second run continued from tick 5");
+    // A corrupt state file means a fresh start, not a crash.
+    std::fs::write(dir.join("state.json"), b"{ half a file").unwrap();
+    run(2);
+    let saved = mini_decision::decision::SavedState::load(&dir.join("state.json")).unwrap();
+    assert_eq!(saved.tick, 2);
+    std::fs::remove_dir_all(&dir).ok();
+}
