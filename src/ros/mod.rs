@@ -3,6 +3,7 @@
 //! node itself.
 
 pub mod args;
+pub mod cdr;
 pub mod msg;
 pub mod node;
 pub mod params;

@@ -1,0 +1,171 @@
+//! The node's cost per tick and at its real rate.
+//!
+//! `cargo bench --bench node_tick` prints:
+//! 1. per tick, over 100,000 ticks with the shipped Rainbow policy and
+//!    changing inputs: the decision loop's tick (model step + inference) and
+//!    the CDR serialisation of its outputs, p50/p99/max, beside inference
+//!    alone as the baseline (same process, same states);
+//! 2. the running node at 2 Hz on real DDS for 20 s: resident memory and the
+//!    CPU share of one core.
+
+use mini_decision::decision::{DecisionLoop, Input, InputConfig};
+use mini_decision::model::{Model, ModelConfig};
+use mini_decision::policy::onnx::OnnxPolicy;
+use mini_decision::ros::args::RosArgs;
+use mini_decision::ros::{cdr, msg, node, params::NodeConfig};
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+const TICKS: usize = 100_000;
+const S: i64 = 1_000_000_000;
+
+fn percentiles(mut v: Vec<Duration>) -> String {
+    v.sort_unstable();
+    let at = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize].as_secs_f64() * 1e6;
+    format!(
+        "p50 {:6.2} us  p99 {:6.2} us  max {:7.1} us",
+        at(0.5),
+        at(0.99),
+        at(1.0)
+    )
+}
+
+fn inputs(k: usize, now: i64) -> Vec<Input> {
+    let face = msg::Detection2DArray {
+        header: msg::Header::at(now, "camera"),
+        detections: if k % 400 < 200 {
+            vec![msg::Detection2D {
+                results: vec![msg::ObjectHypothesisWithPose {
+                    hypothesis: msg::ObjectHypothesis {
+                        class_id: "face".into(),
+                        score: 0.9,
+                    },
+                    ..Default::default()
+                }],
+                ..Default::default()
+            }]
+        } else {
+            Vec::new()
+        },
+    };
+    let light = msg::Illuminance {
+        header: msg::Header::at(now, "light"),
+        illuminance: if k % 600 < 300 { 350.0 } else { 20.0 },
+        variance: 0.0,
+    };
+    let mut v = vec![Input::Faces(face), Input::Light(light)];
+    if k % 150 == 0 {
+        v.push(Input::Agenda(msg::AgendaEvent {
+            kind: 1 + (k / 150 % 2) as u8,
+            priority: 1 + (k / 300 % 3) as u8,
+            ..Default::default()
+        }));
+    }
+    v
+}
+
+fn per_tick() {
+    let model = Model::new(ModelConfig::default());
+    let mut lp = DecisionLoop::new(
+        model.clone(),
+        Box::new(OnnxPolicy::shipped().unwrap()),
+        InputConfig::default(),
+        None,
+    );
+    let policy = OnnxPolicy::shipped().unwrap();
+    let (mut tick, mut ser, mut infer) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..TICKS {
+        let now = k as i64 * S / 2;
+        for i in inputs(k, now) {
+            let _ = lp.inputs.receive(now, i);
+        }
+        let t0 = Instant::now();
+        let out = lp.tick(now);
+        let t1 = Instant::now();
+        let bytes = cdr::encode(&out.state).len()
+            + out.command.as_ref().map_or(0, |c| cdr::encode(c).len());
+        let t2 = Instant::now();
+        black_box(bytes);
+        let obs = model.observe(lp.state(), &model.derive(lp.state()));
+        let t3 = Instant::now();
+        black_box(policy.action_values(&obs).unwrap());
+        let t4 = Instant::now();
+        tick.push(t1 - t0);
+        ser.push(t2 - t1);
+        infer.push(t4 - t3);
+    }
+    let total: Vec<Duration> = tick.iter().zip(&ser).map(|(a, b)| *a + *b).collect();
+    let median = |v: &[Duration]| {
+        let mut v = v.to_vec();
+        v.sort_unstable();
+        v[v.len() / 2]
+    };
+    println!("per tick, {TICKS} ticks, shipped Rainbow policy, one thread:");
+    println!("  tick + serialisation   {}", percentiles(total.clone()));
+    println!("  tick (step+inference)  {}", percentiles(tick));
+    println!("  serialisation          {}", percentiles(ser));
+    println!("  inference alone        {}", percentiles(infer.clone()));
+    println!(
+        "  ratio tick+serialisation / inference alone (p50): {:.2}",
+        median(&total).as_secs_f64() / median(&infer).as_secs_f64()
+    );
+}
+
+/// Resident memory (kB) and CPU time (s) of this process, from /proc.
+fn usage() -> Option<(u64, f64)> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let rss = status
+        .lines()
+        .find(|l| l.starts_with("VmRSS:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()?;
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let fields: Vec<&str> = stat.rsplit(')').next()?.split_whitespace().collect();
+    // utime and stime are fields 14 and 15 (1-based), 12 and 13 after the ')'.
+    let ticks: f64 = fields[11].parse::<f64>().ok()? + fields[12].parse::<f64>().ok()?;
+    Some((rss, ticks / 100.0))
+}
+
+fn running_node() {
+    let dir = std::env::temp_dir().join(format!("mini-bench-{}", std::process::id()));
+    let cfg = NodeConfig {
+        state_file: dir.join("state.json").display().to_string(),
+        ..NodeConfig::default()
+    };
+    let seconds = 20u64;
+    let opts = node::RunOptions {
+        config: cfg,
+        ros: RosArgs::default(),
+        domain_id: 199,
+        max_ticks: Some(seconds * 2),
+        status_line: false,
+    };
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    let before = usage();
+    let wall = Instant::now();
+    let summary = rt
+        .block_on(node::run(opts, std::future::pending()))
+        .unwrap();
+    let wall = wall.elapsed().as_secs_f64();
+    let after = usage();
+    match (before, after) {
+        (Some((_, c0)), Some((rss, c1))) => println!(
+            "running node at 2 Hz on DDS (domain 199), {} ticks in {wall:.1} s: RSS {:.1} MB, CPU {:.2}% of one core",
+            summary.ticks,
+            rss as f64 / 1024.0,
+            100.0 * (c1 - c0) / wall
+        ),
+        _ => println!("running node: /proc not readable here"),
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+fn main() {
+    per_tick();
+    running_node();
+}
