@@ -1,0 +1,228 @@
+"""A non-Rust ROS 2 peer: Eclipse Cyclone DDS (Python binding) speaks to
+`mini-decision node` with ROS 2's DDS type names on `rt/` topics, as rclcpp
+and rclpy nodes do. It publishes faces and illuminance, and checks that the
+node decoded them (DecisionState) and that its ActionCommand decodes here,
+including the latched command a late subscriber receives.
+
+    ROS_DOMAIN_ID=N python dds_interop.py   # with the node running on domain N
+"""
+
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+
+from cyclonedds.core import Policy, Qos
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.idl import IdlStruct
+import cyclonedds.idl.types as t
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from cyclonedds.util import duration
+
+
+@dataclass
+class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: t.int32
+    nanosec: t.uint32
+
+
+@dataclass
+class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: Time
+    frame_id: str
+
+
+@dataclass
+class Illuminance(IdlStruct, typename="sensor_msgs::msg::dds_::Illuminance_"):
+    header: Header
+    illuminance: t.float64
+    variance: t.float64
+
+
+@dataclass
+class Point2D(IdlStruct, typename="vision_msgs::msg::dds_::Point2D_"):
+    x: t.float64
+    y: t.float64
+
+
+@dataclass
+class Pose2D(IdlStruct, typename="vision_msgs::msg::dds_::Pose2D_"):
+    position: Point2D
+    theta: t.float64
+
+
+@dataclass
+class BoundingBox2D(IdlStruct, typename="vision_msgs::msg::dds_::BoundingBox2D_"):
+    center: Pose2D
+    size_x: t.float64
+    size_y: t.float64
+
+
+@dataclass
+class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
+    x: t.float64
+    y: t.float64
+    z: t.float64
+
+
+@dataclass
+class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
+    x: t.float64
+    y: t.float64
+    z: t.float64
+    w: t.float64
+
+
+@dataclass
+class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
+    position: Point
+    orientation: Quaternion
+
+
+@dataclass
+class PoseWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::PoseWithCovariance_"):
+    pose: Pose
+    covariance: t.array[t.float64, 36]
+
+
+@dataclass
+class ObjectHypothesis(IdlStruct, typename="vision_msgs::msg::dds_::ObjectHypothesis_"):
+    class_id: str
+    score: t.float64
+
+
+@dataclass
+class ObjectHypothesisWithPose(
+    IdlStruct, typename="vision_msgs::msg::dds_::ObjectHypothesisWithPose_"
+):
+    hypothesis: ObjectHypothesis
+    pose: PoseWithCovariance
+
+
+@dataclass
+class Detection2D(IdlStruct, typename="vision_msgs::msg::dds_::Detection2D_"):
+    header: Header
+    results: t.sequence[ObjectHypothesisWithPose]
+    bbox: BoundingBox2D
+    id: str
+
+
+@dataclass
+class Detection2DArray(IdlStruct, typename="vision_msgs::msg::dds_::Detection2DArray_"):
+    header: Header
+    detections: t.sequence[Detection2D]
+
+
+@dataclass
+class ActionCommand(IdlStruct, typename="mini_decision_msgs::msg::dds_::ActionCommand_"):
+    header: Header
+    action: t.uint8
+    action_name: str
+    tick: t.uint64
+    action_values: t.sequence[t.float32]
+    policy_id: str
+    fallback: bool
+
+
+@dataclass
+class DecisionState(IdlStruct, typename="mini_decision_msgs::msg::dds_::DecisionState_"):
+    header: Header
+    tick: t.uint64
+    processes: t.array[t.float64, 7]
+    deficits: t.array[t.float64, 7]
+    motivations: t.array[t.float64, 7]
+    dominant_motivation: t.uint8
+    light: t.float64
+    user: t.float64
+    agenda_kind: t.uint8
+    agenda_priority: t.uint8
+    agenda_queued: t.uint32
+    physiological_wellbeing: t.float64
+    social_reward: t.float64
+    social_wellbeing: t.float64
+    action: t.uint8
+    action_name: str
+    policy_id: str
+    fallback: bool
+    shadow_policy_id: str
+    shadow_action: t.uint8
+    shadow_agreement: t.float64
+    face_stale: bool
+    light_stale: bool
+    ticks_skipped: t.uint64
+    policy_faults: t.uint64
+    inputs_rejected: t.uint64
+
+
+ACTIONS = ["sleep", "wait", "play_with_user", "play_alone", "talk", "meditate",
+           "request_affect", "call_user", "planned_activity", "tell_reminder"]
+
+
+def stamp():
+    ns = time.time_ns()
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def face(score):
+    hyp = ObjectHypothesisWithPose(
+        hypothesis=ObjectHypothesis(class_id="face", score=score),
+        pose=PoseWithCovariance(
+            pose=Pose(position=Point(0, 0, 0), orientation=Quaternion(0, 0, 0, 1)),
+            covariance=[0.0] * 36,
+        ),
+    )
+    bbox = BoundingBox2D(center=Pose2D(position=Point2D(320, 240), theta=0.0), size_x=120, size_y=150)
+    return Detection2D(header=Header(stamp(), "camera"), results=[hyp], bbox=bbox, id="user")
+
+
+def main():
+    domain = int(os.environ.get("ROS_DOMAIN_ID", "0"))
+    dp = DomainParticipant(domain)
+    best_effort = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(5))
+    reliable = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
+    latched = Qos(
+        Policy.Reliability.Reliable(duration(seconds=1)),
+        Policy.Durability.TransientLocal,
+        Policy.History.KeepLast(1),
+    )
+    faces = DataWriter(dp, Topic(dp, "rt/mini/faces", Detection2DArray), best_effort)
+    light = DataWriter(dp, Topic(dp, "rt/mini/light", Illuminance), best_effort)
+    states = DataReader(dp, Topic(dp, "rt/mini/decision/state", DecisionState), reliable)
+    action_topic = Topic(dp, "rt/mini/decision/action", ActionCommand)
+
+    deadline = time.time() + 30
+    seen = None
+    while time.time() < deadline:
+        faces.write(Detection2DArray(header=Header(stamp(), "camera"), detections=[face(0.95)]))
+        light.write(Illuminance(header=Header(stamp(), "light"), illuminance=400.0, variance=0.0))
+        for s in states.take(N=10):
+            seen = s
+        if seen is not None and seen.user > 20.0 and seen.light == 80.0:
+            break
+        time.sleep(0.05)
+    if seen is None:
+        sys.exit("no DecisionState from the node: is it running on domain %d?" % domain)
+    if not (seen.user > 20.0 and seen.light == 80.0):
+        sys.exit("the node did not take our inputs: user %.1f light %.1f" % (seen.user, seen.light))
+    print("DecisionState tick %d: user %.1f, light %.1f, action %s"
+          % (seen.tick, seen.user, seen.light, seen.action_name))
+
+    # A late subscriber receives the current command (transient local).
+    actions = DataReader(dp, action_topic, latched)
+    deadline = time.time() + 10
+    cmd = None
+    while time.time() < deadline and cmd is None:
+        got = actions.take(N=1)
+        cmd = got[0] if got else None
+        time.sleep(0.05)
+    if cmd is None:
+        sys.exit("no latched ActionCommand for a late subscriber")
+    if ACTIONS[cmd.action] != cmd.action_name or len(cmd.action_values) != 10:
+        sys.exit("ActionCommand decoded wrong: %r" % (cmd,))
+    print("ActionCommand: %s (tick %d, policy %s)" % (cmd.action_name, cmd.tick, cmd.policy_id))
+
+
+if __name__ == "__main__":
+    main()
