@@ -330,3 +330,176 @@ fn a_restart_restores_the_saved_state() {
     assert_eq!(saved.tick, 2);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A policy that passes validation (finite on every probe state) but gives
+/// NaN whenever a pending agenda event has priority 1 or 2 (no probe has):
+/// a ReLU bump on `agenda_priority`, blown up to +inf and -inf advantages.
+fn nan_on_moderate_priority() -> Vec<u8> {
+    use mini_decision::policy::export::{Dense, Head, PolicyGraph};
+    let mut w1 = vec![0.0f32; 11 * 4];
+    for k in 0..4 {
+        w1[10 * 4 + k] = 1.0; // every unit reads agenda_priority
+    }
+    let layer1 = Dense {
+        inputs: 11,
+        outputs: 4,
+        w: w1,
+        b: vec![-0.5, -1.0, -2.5, -3.0],
+    };
+    // bump = h1 - h2 - h3 + h4: 0 at priorities 0 and 3, 0.5 at 1 and 2.
+    let bump = [1.0, -1.0, -1.0, 1.0];
+    let mut w2 = vec![0.0f32; 4 * 2];
+    for k in 0..4 {
+        w2[k * 2] = bump[k] * 1e38;
+        w2[k * 2 + 1] = bump[k] * 1e38;
+    }
+    let layer2 = Dense {
+        inputs: 4,
+        outputs: 2,
+        w: w2,
+        b: vec![0.0; 2],
+    };
+    // Dueling head: one advantage +inf and one -inf make their mean NaN,
+    // and so every action value.
+    let mut w3 = vec![0.0f32; 2 * 10];
+    w3[0] = 1e38;
+    w3[1] = -1e38;
+    PolicyGraph {
+        shift: vec![0.0; 11],
+        scale: vec![1.0; 11],
+        trunk: vec![layer1, layer2],
+        head: Head::Dueling {
+            value: Dense {
+                inputs: 2,
+                outputs: 1,
+                w: vec![0.0; 2],
+                b: vec![0.0],
+            },
+            advantage: Dense {
+                inputs: 2,
+                outputs: 10,
+                w: w3,
+                b: vec![0.0; 10],
+            },
+        },
+        actions: 10,
+        support: None,
+    }
+    .to_onnx(&[
+        ("algorithm", "nan-test".into()),
+        ("model_config_sha256", "test".into()),
+    ])
+}
+
+/// A message under Detection2DArray's type name that is not one: its
+/// bytes end where the detections sequence should begin.
+#[derive(serde::Serialize)]
+struct NotFaces {
+    frame: u8,
+}
+
+#[test]
+fn a_policy_emitting_nan_falls_back_and_undecodable_messages_are_counted() {
+    let dir = temp_dir("nan");
+    let models = dir.join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    let bytes = nan_on_moderate_priority();
+    let policy = OnnxPolicy::from_bytes(&bytes, "nan.onnx").expect("passes validation");
+    let obs = |p: f32| {
+        let mut s = [0.0f32; 11];
+        s[9] = 1.0;
+        s[10] = p;
+        s
+    };
+    let v = policy.action_values(&obs(2.0)).unwrap();
+    assert!(v[0].is_nan(), "{v:?}");
+    assert!(policy.action_values(&obs(3.0)).unwrap()[0].is_finite());
+    std::fs::write(models.join("nan.onnx"), &bytes).unwrap();
+    let mut cfg = config(&dir);
+    cfg.policy_path = "nan.onnx".into();
+    let rt = runtime();
+    rt.block_on(async {
+        let (stop, stopped) = watch::channel(false);
+        let mut stop_rx = stopped.clone();
+        let node = node::run(options(cfg, 164, None), async move {
+            let _ = stop_rx.wait_for(|s| *s).await;
+        });
+        let test = async {
+            let mut t = tester(164);
+            let agenda = advertise::<msg::AgendaEvent>(
+                &mut t,
+                &name("/mini/agenda"),
+                AGENDA_TYPE,
+                reliable_qos(32),
+            )
+            .unwrap();
+            let junk =
+                advertise::<NotFaces>(&mut t, &name("/mini/faces"), FACES_TYPE, sensor_qos())
+                    .unwrap();
+            let states = subscribe::<msg::DecisionState>(
+                &mut t,
+                &name("/mini/decision/state"),
+                STATE_TYPE,
+                reliable_qos(10),
+            )
+            .unwrap();
+            let commands = subscribe::<msg::ActionCommand>(
+                &mut t,
+                &name("/mini/decision/action"),
+                ACTION_TYPE,
+                latched_qos(),
+            )
+            .unwrap();
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            let mut states = std::pin::pin!(states.async_stream());
+            let mut commands = std::pin::pin!(commands.async_stream());
+            let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+            let mut fell_back = None;
+            let mut rejected = 0;
+            while tokio::time::Instant::now() < deadline && (fell_back.is_none() || rejected == 0) {
+                let _ = agenda.publish(msg::AgendaEvent {
+                    header: msg::Header::at(now_ns(), "agenda"),
+                    kind: msg::AgendaEvent::KIND_REMINDER,
+                    priority: msg::AgendaEvent::PRIORITY_MODERATE,
+                    id: "r1".into(),
+                    text: "take a break".into(),
+                });
+                let _ = junk.publish(NotFaces { frame: 1 });
+                if let Ok(Some(Ok((s, _)))) =
+                    timeout(Duration::from_millis(100), states.next()).await
+                {
+                    rejected = rejected.max(s.inputs_rejected);
+                    if s.fallback && fell_back.is_none() {
+                        fell_back = Some(s);
+                    }
+                }
+            }
+            let s = fell_back.expect("the NaN policy made the heuristic decide");
+            assert_eq!(s.policy_id, mini_decision::decision::HEURISTIC_ID);
+            assert!(s.policy_faults >= 1);
+            assert_eq!(s.agenda_priority, 2);
+            assert!(rejected >= 1, "undecodable faces were counted");
+            // Commands kept coming: the behaviour layer is never left without one.
+            let mut got_heuristic_command = false;
+            while let Ok(Some(Ok((c, _)))) = timeout(Duration::from_secs(2), commands.next()).await
+            {
+                if c.fallback {
+                    got_heuristic_command = true;
+                    assert!(c.action_values.is_empty());
+                    break;
+                }
+            }
+            assert!(
+                got_heuristic_command,
+                "the heuristic's decision was published as a command"
+            );
+            let _ = stop.send(true);
+        };
+        let (summary, ()) = tokio::join!(node, test);
+        let summary = summary.unwrap();
+        assert!(summary.policy_faults >= 1);
+        assert!(summary.inputs_rejected >= 1);
+    });
+    std::fs::remove_dir_all(&dir).ok();
+}
