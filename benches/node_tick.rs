@@ -139,6 +139,7 @@ fn running_node() {
         config: cfg,
         ros: RosArgs::default(),
         domain_id: 199,
+        discovery: node::DiscoveryRange::Localhost,
         max_ticks: Some(seconds * 2),
         status_line: false,
     };

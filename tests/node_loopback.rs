@@ -10,8 +10,7 @@ use mini_decision::ros::node::{self, *};
 use mini_decision::ros::params::NodeConfig;
 use ros2_client::rcl_interfaces::{SetParametersRequest, SetParametersResponse};
 use ros2_client::{
-    Context, ContextOptions, Name, Node, NodeName, NodeOptions, Parameter, ParameterValue,
-    ServiceMapping, ServiceTypeName,
+    Name, Node, NodeName, NodeOptions, Parameter, ParameterValue, ServiceMapping, ServiceTypeName,
 };
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -39,13 +38,14 @@ fn options(cfg: NodeConfig, domain_id: u16, max_ticks: Option<u64>) -> RunOption
         config: cfg,
         ros: RosArgs::default(),
         domain_id,
+        discovery: DiscoveryRange::Localhost,
         max_ticks,
         status_line: false,
     }
 }
 
 fn tester(domain_id: u16) -> Node {
-    Context::with_options(ContextOptions::new().domain_id(domain_id))
+    node::context(domain_id, DiscoveryRange::Localhost)
         .unwrap()
         .new_node(
             NodeName::new("/", "tester").unwrap(),

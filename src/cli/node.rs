@@ -70,6 +70,7 @@ pub fn run(args: &NodeArgs, ros_args: &[String]) -> Result<()> {
         config: config.clone(),
         ros: ros.clone(),
         domain_id,
+        discovery: node::DiscoveryRange::from_env()?,
         max_ticks: args.ticks,
         status_line: args.status || args.simulated_robot,
     };

@@ -16,8 +16,8 @@ use ros2_client::log::LogLevel;
 use ros2_client::qos::{Durability, History, QosProfile, WhenFull};
 use ros2_client::rosout::RosoutRaw;
 use ros2_client::{
-    Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue,
-    Publisher, Subscription,
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
+    Subscription,
 };
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -110,12 +110,13 @@ fn with_param(cfg: &NodeConfig, name: &str, value: &ParameterValue) -> Result<No
 }
 
 /// What the command line asks of the node.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct RunOptions {
     pub config: NodeConfig,
     pub ros: RosArgs,
     /// ROS_DOMAIN_ID (0 when unset).
     pub domain_id: u16,
+    pub discovery: DiscoveryRange,
     /// Stop after this many ticks (tests, demos); run until a signal
     /// otherwise.
     pub max_ticks: Option<u64>,
@@ -299,8 +300,7 @@ pub async fn run(
                 .map_err(|_| "the node is shutting down".to_string())
         }));
 
-    let context = Context::with_options(ContextOptions::new().domain_id(opts.domain_id))
-        .map_err(|e| anyhow::anyhow!("DDS participant (domain {}): {e:?}", opts.domain_id))?;
+    let context = context(opts.domain_id, opts.discovery)?;
     let mut node = context
         .new_node(
             NodeName::new(&namespace, &node_name)
@@ -364,11 +364,12 @@ pub async fn run(
     say(
         LogLevel::Info,
         &format!(
-            "{} started: policy {}, tick {} s, domain {}, state {}",
+            "{} started: policy {}, tick {} s, domain {} ({:?} discovery), state {}",
             node.fully_qualified_name(),
             lp.policy_id(),
             cfg.tick_period_s,
             opts.domain_id,
+            opts.discovery,
             state_path.display()
         ),
     );
@@ -603,6 +604,58 @@ fn save(lp: &DecisionLoop, path: &Path, model_hash: &str, say: &impl Fn(LogLevel
     }
 }
 
+/// How far discovery reaches, from `ROS_AUTOMATIC_DISCOVERY_RANGE` (Iron and
+/// later) or `ROS_LOCALHOST_ONLY=1` (Humble).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DiscoveryRange {
+    /// Every interface (ROS's default, `SUBNET`).
+    Subnet,
+    /// Only the loopback interface. `OFF` is treated so too: RustDDS cannot
+    /// disable discovery, and loopback is the nearest it offers.
+    Localhost,
+}
+
+impl DiscoveryRange {
+    pub fn from_env() -> Result<DiscoveryRange> {
+        Self::parse(
+            std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE")
+                .ok()
+                .as_deref(),
+            std::env::var("ROS_LOCALHOST_ONLY").ok().as_deref(),
+        )
+    }
+
+    /// The range the two variables give; the newer one wins when set.
+    pub fn parse(range: Option<&str>, localhost_only: Option<&str>) -> Result<DiscoveryRange> {
+        match range.unwrap_or("").trim().to_ascii_uppercase().as_str() {
+            "LOCALHOST" | "OFF" => return Ok(DiscoveryRange::Localhost),
+            "SUBNET" | "SYSTEM_DEFAULT" => return Ok(DiscoveryRange::Subnet),
+            "" => {}
+            other => anyhow::bail!(
+                "ROS_AUTOMATIC_DISCOVERY_RANGE={other} is not one of SUBNET, LOCALHOST, OFF, SYSTEM_DEFAULT"
+            ),
+        }
+        Ok(match localhost_only.map(str::trim) {
+            Some("1") => DiscoveryRange::Localhost,
+            _ => DiscoveryRange::Subnet,
+        })
+    }
+}
+
+/// A DDS participant on `domain_id`, its discovery limited as `range` says.
+pub fn context(domain_id: u16, range: DiscoveryRange) -> Result<Context> {
+    use ros2_client::dds::rustdds::DomainParticipantBuilder;
+    let mut b = DomainParticipantBuilder::new(domain_id);
+    if range == DiscoveryRange::Localhost {
+        b = b.with_only_networks([std::net::IpAddr::from([127, 0, 0, 1])]);
+    }
+    let dp = b
+        .build()
+        .map_err(|e| anyhow::anyhow!("DDS participant (domain {domain_id}): {e:?}"))?;
+    Context::from_domain_participant(dp)
+        .map_err(|e| anyhow::anyhow!("ROS context (domain {domain_id}): {e:?}"))
+}
+
 /// Reads `ROS_DOMAIN_ID` as ROS does (unset or empty: 0).
 pub fn domain_id_from_env() -> Result<u16> {
     match std::env::var("ROS_DOMAIN_ID") {
@@ -615,5 +668,27 @@ pub fn domain_id_from_env() -> Result<u16> {
             Ok(id)
         }
         _ => Ok(0),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::DiscoveryRange::{self, *};
+
+    #[test]
+    fn discovery_range_follows_the_ros_variables() {
+        let p = |r, l| DiscoveryRange::parse(r, l).unwrap();
+        assert_eq!(p(None, None), Subnet);
+        assert_eq!(p(None, Some("1")), Localhost);
+        assert_eq!(p(None, Some("0")), Subnet);
+        assert_eq!(p(Some("localhost"), None), Localhost);
+        assert_eq!(p(Some("OFF"), None), Localhost);
+        assert_eq!(
+            p(Some("SUBNET"), Some("1")),
+            Subnet,
+            "the newer variable wins"
+        );
+        assert_eq!(p(Some(""), Some("1")), Localhost);
+        assert!(DiscoveryRange::parse(Some("galaxy"), None).is_err());
     }
 }

@@ -15,7 +15,7 @@ use crate::model::{Action, AgendaEvent, AgendaKind, Model, Priority, State};
 use crate::world::{SimConfig, SimWorld, World};
 use anyhow::Result;
 use futures::StreamExt;
-use ros2_client::{Context, ContextOptions, Name, NodeName, NodeOptions};
+use ros2_client::{Name, NodeName, NodeOptions};
 use std::time::Duration;
 
 /// The model state a `DecisionState` describes.
@@ -74,8 +74,7 @@ pub async fn run(
     seed: u64,
     shutdown: impl std::future::Future<Output = ()>,
 ) -> Result<()> {
-    let context = Context::with_options(ContextOptions::new().domain_id(domain_id))
-        .map_err(|e| anyhow::anyhow!("DDS participant: {e:?}"))?;
+    let context = super::node::context(domain_id, super::node::DiscoveryRange::from_env()?)?;
     let namespace = ros.namespace.clone().unwrap_or_else(|| "/".into());
     let mut node = context
         .new_node(
