@@ -116,6 +116,13 @@ fn sensors_in_commands_and_states_out_and_a_late_joiner_gets_the_action() {
                 reliable_qos(10),
             )
             .unwrap();
+            let diagnostics = subscribe::<msg::DiagnosticArray>(
+                &mut t,
+                &name("/diagnostics"),
+                DIAGNOSTICS_TYPE,
+                reliable_qos(10),
+            )
+            .unwrap();
             let spinner = t.spinner().unwrap();
             tokio::spawn(spinner.spin());
             let mut states = std::pin::pin!(states.async_stream());
@@ -152,6 +159,27 @@ fn sensors_in_commands_and_states_out_and_a_late_joiner_gets_the_action() {
                 ticks.windows(2).all(|w| w[0] < w[1]),
                 "ticks increase: {ticks:?}"
             );
+
+            // Diagnostics the ROS way, with the loop's health figures.
+            let (d, _) = timeout(Duration::from_secs(5), diagnostics.async_take())
+                .await
+                .expect("diagnostics are published")
+                .unwrap();
+            let status = &d.status[0];
+            assert!(status.name.contains("mini_decision"));
+            for key in [
+                "tick_latency_p50_us",
+                "tick_latency_p99_us",
+                "policy_faults",
+                "ticks_skipped",
+                "active_policy",
+                "face_stale",
+            ] {
+                assert!(
+                    status.values.iter().any(|kv| kv.key == key),
+                    "missing {key}"
+                );
+            }
 
             // A behaviour layer that starts now still gets the current command.
             let late = subscribe::<msg::ActionCommand>(
@@ -295,6 +323,21 @@ fn a_valid_policy_swaps_in_and_an_invalid_one_is_refused() {
             timeout(Duration::from_secs(10), until_policy(&mut states, &ddqn))
                 .await
                 .expect("ddqn still decides");
+            // A shadow runs beside the active policy and is reported, never acting.
+            let (ok, reason) = set_param(&t, &client, "shadow_policy_path", "rainbow.onnx").await;
+            assert!(ok, "{reason}");
+            let shadowed = timeout(Duration::from_secs(10), async {
+                loop {
+                    let (s, _) = states.next().await.unwrap().unwrap();
+                    if s.shadow_policy_id == rainbow {
+                        return s;
+                    }
+                }
+            })
+            .await
+            .expect("the shadow is reported");
+            assert_eq!(shadowed.policy_id, ddqn, "the shadow never acts");
+            assert!((0.0..=1.0).contains(&shadowed.shadow_agreement));
             let (ok, reason) = set_param(&t, &client, "models_dir", "/tmp").await;
             assert!(!ok && reason.contains("restart"), "{reason}");
             let _ = stop.send(true);
