@@ -73,6 +73,13 @@ fn per_tick() {
         None,
     );
     let policy = OnnxPolicy::shipped().unwrap();
+    // A small net beside it: what a call costs beyond the arithmetic.
+    let small = OnnxPolicy::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/models/ddqn.onnx"
+    )))
+    .unwrap();
+    let mut small_infer = Vec::new();
     let (mut tick, mut ser, mut infer) = (Vec::new(), Vec::new(), Vec::new());
     for k in 0..TICKS {
         let now = k as i64 * S / 2;
@@ -90,6 +97,8 @@ fn per_tick() {
         let t3 = Instant::now();
         black_box(policy.action_values(&obs).unwrap());
         let t4 = Instant::now();
+        black_box(small.action_values(&obs).unwrap());
+        small_infer.push(t4.elapsed());
         tick.push(t1 - t0);
         ser.push(t2 - t1);
         infer.push(t4 - t3);
@@ -105,6 +114,7 @@ fn per_tick() {
     println!("  tick (step+inference)  {}", percentiles(tick));
     println!("  serialisation          {}", percentiles(ser));
     println!("  inference alone        {}", percentiles(infer.clone()));
+    println!("  DDQN 3x24 inference    {}", percentiles(small_infer));
     println!(
         "  ratio tick+serialisation / inference alone (p50): {:.2}",
         median(&total).as_secs_f64() / median(&infer).as_secs_f64()

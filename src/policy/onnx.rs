@@ -8,13 +8,13 @@ use prost::Message;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use tract_onnx::pb::{
     self, tensor_proto::DataType, tensor_shape_proto::dimension::Value as Dim, type_proto,
 };
 use tract_onnx::prelude::{
-    Datum, Framework, InferenceFact, InferenceModelExt, IntoRunnable, IntoTensor, TValue, Tensor,
-    TypedRunnableModel, tvec,
+    Datum, Framework, InferenceFact, InferenceModelExt, IntoRunnable, IntoTensor, TValue, TVec,
+    Tensor, TypedRunnableModel, TypedSimpleState, tvec,
 };
 
 const ACTIONS: usize = Action::COUNT;
@@ -34,7 +34,9 @@ pub struct OnnxPolicy {
     origin: String,
     id: String,
     metadata: BTreeMap<String, String>,
-    single: Arc<TypedRunnableModel>,
+    /// One state, spawned once: the tick's inference then allocates no
+    /// plan state (a fresh one per call cost more than the arithmetic).
+    single: Mutex<TypedSimpleState>,
     batched: Arc<TypedRunnableModel>,
     faults: u64,
 }
@@ -217,7 +219,11 @@ impl OnnxPolicy {
                 .collect(),
             origin: origin.to_string(),
             metadata,
-            single: plan(Some(1))?,
+            single: Mutex::new(
+                plan(Some(1))?
+                    .spawn()
+                    .map_err(|e| fail(format!("tract cannot run the graph: {e:#}")))?,
+            ),
             batched: plan(None)?,
             faults: 0,
         };
@@ -271,7 +277,11 @@ impl OnnxPolicy {
     }
 
     pub fn action_values(&self, obs: &Observation) -> Result<[f32; ACTIONS], PolicyError> {
-        let out = self.run(&self.single, obs, 1)?;
+        let mut state = self
+            .single
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let out = self.run(|input| state.run(input), obs, 1)?;
         let mut v = [0.0; ACTIONS];
         v.copy_from_slice(&out);
         Ok(v)
@@ -280,12 +290,12 @@ impl OnnxPolicy {
     /// Action values of `n` states (row-major `[n, 11]` in, `[n, 10]` out).
     pub fn action_values_batch(&self, obs: &[f32]) -> Result<Vec<f32>, PolicyError> {
         let n = obs.len() / OBS_SIZE;
-        self.run(&self.batched, obs, n)
+        self.run(|input| self.batched.run(input), obs, n)
     }
 
     fn run(
         &self,
-        plan: &Arc<TypedRunnableModel>,
+        mut plan: impl FnMut(TVec<TValue>) -> tract_onnx::prelude::TractResult<TVec<TValue>>,
         obs: &[f32],
         n: usize,
     ) -> Result<Vec<f32>, PolicyError> {
@@ -297,8 +307,7 @@ impl OnnxPolicy {
             tract_onnx::prelude::tract_ndarray::Array2::from_shape_vec((n, OBS_SIZE), obs.to_vec())
                 .map_err(|e| fail(format!("bad input: {e}")))?
                 .into_tensor();
-        let out = plan
-            .run(tvec!(TValue::from(input)))
+        let out = plan(tvec!(TValue::from(input)))
             .map_err(|e| fail(format!("inference failed: {e:#}")))?;
         let view = out[0]
             .to_plain_array_view::<f32>()
