@@ -25,6 +25,7 @@
 //! }
 //! ```
 
+pub mod bag;
 pub mod decision;
 pub mod env;
 pub mod eval;

@@ -1,5 +1,6 @@
 //! Subcommands and the options they share.
 
+mod bag;
 mod node;
 mod policy;
 mod sim;
@@ -31,6 +32,10 @@ enum Command {
     Train(train::TrainArgs),
     /// Run the ROS 2 node (accepts --ros-args as `ros2 run` passes them).
     Node(node::NodeArgs),
+    /// Write a synthetic ROS 2 session (MCAP) from the simulated world.
+    SynthBag(bag::SynthArgs),
+    /// Run the node's decision loop on a bag, with bag time as the clock.
+    Replay(bag::ReplayArgs),
     /// Work with ONNX policy files.
     #[command(subcommand)]
     Policy(policy::PolicyCommand),
@@ -81,6 +86,8 @@ pub fn run() -> Result<()> {
     let (own, ros) = mini_decision::ros::args::RosArgs::split(std::env::args());
     match Cli::parse_from(own).command {
         Command::Node(args) => node::run(&args, &ros),
+        Command::SynthBag(args) => bag::synth_bag(&args),
+        Command::Replay(args) => bag::replay_bag(&args),
         Command::Sim(args) => sim::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Policy(cmd) => policy::run(&cmd),

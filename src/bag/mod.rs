@@ -1,0 +1,276 @@
+//! ROS 2 bags in MCAP, as `ros2 bag record -s mcap` lays them out: profile
+//! `ros2`, `ros2msg` schemas (the `.msg` text with its dependencies), `cdr`
+//! messages, chunked and compressed, with a summary section and message
+//! indexes. Reading accepts a bare `.mcap` file or a rosbag2 directory.
+
+pub mod replay;
+pub mod synth;
+
+use crate::decision::Input;
+use crate::ros::{cdr, msg, schema};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::{BufWriter, Seek, Write};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error)]
+pub enum BagError {
+    #[error("{path}: {problem}")]
+    Io { path: PathBuf, problem: String },
+    #[error("{path}: {problem}")]
+    Format { path: PathBuf, problem: String },
+}
+
+/// QoS metadata as rosbag2 stores it (numeric enums, which Humble and Jazzy
+/// both parse): reliable or best effort, volatile or transient local.
+pub fn offered_qos(reliable: bool, transient_local: bool) -> String {
+    format!(
+        "- history: 1\n  depth: {}\n  reliability: {}\n  durability: {}\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions: false\n",
+        if transient_local { 1 } else { 10 },
+        if reliable { 1 } else { 2 },
+        if transient_local { 1 } else { 2 },
+    )
+}
+
+/// Writes a ROS 2 MCAP bag.
+pub struct BagWriter<W: Write + Seek> {
+    out: mcap::Writer<W>,
+    channels: BTreeMap<String, u16>,
+    path: PathBuf,
+}
+
+impl BagWriter<BufWriter<std::fs::File>> {
+    pub fn create(path: &Path) -> Result<Self, BagError> {
+        let file = std::fs::File::create(path).map_err(|e| BagError::Io {
+            path: path.to_path_buf(),
+            problem: e.to_string(),
+        })?;
+        Self::new(BufWriter::new(file), path)
+    }
+}
+
+impl<W: Write + Seek> BagWriter<W> {
+    pub fn new(w: W, path: &Path) -> Result<Self, BagError> {
+        let out = mcap::WriteOptions::new()
+            .profile("ros2")
+            .library("mini-decision")
+            .compression(Some(mcap::Compression::Zstd))
+            .create(w)
+            .map_err(|e| BagError::Io {
+                path: path.to_path_buf(),
+                problem: e.to_string(),
+            })?;
+        Ok(BagWriter {
+            out,
+            channels: BTreeMap::new(),
+            path: path.to_path_buf(),
+        })
+    }
+
+    fn fail(&self, e: impl std::fmt::Display) -> BagError {
+        BagError::Io {
+            path: self.path.clone(),
+            problem: e.to_string(),
+        }
+    }
+
+    /// Declares `topic` of type `pkg/msg/Type`.
+    pub fn channel(&mut self, topic: &str, ty: &str, qos: &str) -> Result<(), BagError> {
+        let text = schema::rosbag2_schema(ty).map_err(|e| self.fail(e))?;
+        let sid = self
+            .out
+            .add_schema(ty, "ros2msg", text.as_bytes())
+            .map_err(|e| self.fail(e))?;
+        let meta = BTreeMap::from([
+            ("offered_qos_profiles".to_string(), qos.to_string()),
+            ("topic_type_hash".to_string(), String::new()),
+        ]);
+        let cid = self
+            .out
+            .add_channel(sid, topic, "cdr", &meta)
+            .map_err(|e| self.fail(e))?;
+        self.channels.insert(topic.to_string(), cid);
+        Ok(())
+    }
+
+    /// Writes one message (receive time `log_ns`, source time `publish_ns`).
+    pub fn write<T: Serialize>(
+        &mut self,
+        topic: &str,
+        log_ns: i64,
+        publish_ns: i64,
+        m: &T,
+    ) -> Result<(), BagError> {
+        let Some(&channel_id) = self.channels.get(topic) else {
+            return Err(self.fail(format!("topic {topic} was not declared")));
+        };
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: 0,
+            log_time: log_ns.max(0) as u64,
+            publish_time: publish_ns.max(0) as u64,
+        };
+        self.out
+            .write_to_known_channel(&header, &cdr::encode(m))
+            .map_err(|e| self.fail(e))
+    }
+
+    /// Flushes the chunk under way to the file (a crash loses at most what
+    /// came after).
+    pub fn flush(&mut self) -> Result<(), BagError> {
+        self.out.flush().map_err(|e| self.fail(e))
+    }
+
+    /// Writes the `rosbag2` metadata record, the summary and the footer.
+    pub fn finish(mut self) -> Result<(), BagError> {
+        let meta = mcap::records::Metadata {
+            name: "rosbag2".into(),
+            metadata: BTreeMap::from([("ROS_DISTRO".to_string(), "jazzy".to_string())]),
+        };
+        self.out.write_metadata(&meta).map_err(|e| self.fail(e))?;
+        self.out.finish().map_err(|e| self.fail(e))?;
+        Ok(())
+    }
+}
+
+/// Input topic names and their types.
+#[derive(Clone, Debug)]
+pub struct InputTopics {
+    pub faces: String,
+    pub light: String,
+    pub touch: String,
+    pub agenda: String,
+}
+
+impl From<&crate::ros::params::Topics> for InputTopics {
+    fn from(t: &crate::ros::params::Topics) -> Self {
+        InputTopics {
+            faces: t.faces.clone(),
+            light: t.light.clone(),
+            touch: t.touch.clone(),
+            agenda: t.agenda.clone(),
+        }
+    }
+}
+
+/// One input message read from a bag.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BagInput {
+    pub log_ns: i64,
+    /// `None` when the bytes did not decode (counted like a bad message
+    /// on the wire).
+    pub input: Option<Input>,
+}
+
+/// What was read from a bag.
+#[derive(Clone, Debug, Default)]
+pub struct BagInputs {
+    /// In receive-time order.
+    pub messages: Vec<BagInput>,
+    /// Set when the file ended early (a power cut): the messages before it.
+    pub truncated: Option<String>,
+    /// Topics present and how many of their messages were used.
+    pub per_topic: BTreeMap<String, u64>,
+}
+
+/// The `.mcap` file of `path`: the file itself, or the first `.mcap` in a
+/// rosbag2 directory.
+pub fn mcap_file(path: &Path) -> Result<PathBuf, BagError> {
+    if !path.is_dir() {
+        return Ok(path.to_path_buf());
+    }
+    let mut files: Vec<PathBuf> = std::fs::read_dir(path)
+        .map_err(|e| BagError::Io {
+            path: path.to_path_buf(),
+            problem: e.to_string(),
+        })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .collect();
+    files.sort();
+    files.into_iter().next().ok_or_else(|| BagError::Format {
+        path: path.to_path_buf(),
+        problem: "a directory without an .mcap file".into(),
+    })
+}
+
+fn decode_input(ty: &str, data: &[u8]) -> Option<Input> {
+    match ty {
+        "vision_msgs/msg/Detection2DArray" => cdr::decode(data).ok().map(Input::Faces),
+        "sensor_msgs/msg/Illuminance" => cdr::decode(data).ok().map(Input::Light),
+        "mini_decision_msgs/msg/Touch" => cdr::decode::<msg::Touch>(data).ok().map(Input::Touch),
+        "mini_decision_msgs/msg/AgendaEvent" => cdr::decode(data).ok().map(Input::Agenda),
+        _ => None,
+    }
+}
+
+/// Reads the input topics of a bag, in receive-time order.
+pub fn read_inputs(path: &Path, topics: &InputTopics) -> Result<BagInputs, BagError> {
+    let file = mcap_file(path)?;
+    let fmt = |problem: String| BagError::Format {
+        path: file.clone(),
+        problem,
+    };
+    let bytes = std::fs::read(&file).map_err(|e| BagError::Io {
+        path: file.clone(),
+        problem: e.to_string(),
+    })?;
+    let wanted = [
+        (&topics.faces, "vision_msgs/msg/Detection2DArray"),
+        (&topics.light, "sensor_msgs/msg/Illuminance"),
+        (&topics.touch, "mini_decision_msgs/msg/Touch"),
+        (&topics.agenda, "mini_decision_msgs/msg/AgendaEvent"),
+    ];
+    let stream =
+        mcap::MessageStream::new(&bytes).map_err(|e| fmt(format!("not an MCAP file: {e}")))?;
+    let mut out = BagInputs::default();
+    for (k, m) in stream.enumerate() {
+        let m = match m {
+            Ok(m) => m,
+            Err(e) => {
+                let why = format!("stopped after {k} messages: {e}");
+                if out.messages.is_empty() && k == 0 {
+                    return Err(fmt(why));
+                }
+                out.truncated = Some(why);
+                break;
+            }
+        };
+        let Some((_, ty)) = wanted.iter().find(|(t, _)| **t == m.channel.topic) else {
+            continue;
+        };
+        let schema = m
+            .channel
+            .schema
+            .as_ref()
+            .map(|s| s.name.as_str())
+            .unwrap_or("");
+        if schema != *ty {
+            return Err(fmt(format!(
+                "topic {} has type {schema:?}, expected {ty}",
+                m.channel.topic
+            )));
+        }
+        if m.channel.message_encoding != "cdr" {
+            return Err(fmt(format!(
+                "topic {} is encoded as {:?}, expected cdr",
+                m.channel.topic, m.channel.message_encoding
+            )));
+        }
+        *out.per_topic.entry(m.channel.topic.clone()).or_default() += 1;
+        out.messages.push(BagInput {
+            log_ns: m.log_time.min(i64::MAX as u64) as i64,
+            input: decode_input(ty, &m.data),
+        });
+    }
+    if out.messages.is_empty() {
+        return Err(fmt(format!(
+            "none of the input topics ({}, {}, {}, {}) has a message",
+            topics.faces, topics.light, topics.touch, topics.agenda
+        )));
+    }
+    // Receive order is what the node saw; a stable sort keeps ties in file
+    // order.
+    out.messages.sort_by_key(|m| m.log_ns);
+    Ok(out)
+}

@@ -1,0 +1,123 @@
+//! Replay: the node's decision loop run on a bag, with bag time as the
+//! clock — a tick every period of bag time, fed the messages received up
+//! to it. No wall-clock rule applies (no inference deadline), so the same
+//! bag and policy give the same decisions, byte for byte.
+
+use super::{BagError, BagInputs, BagWriter, offered_qos};
+use crate::decision::{DecisionLoop, InputConfig, TickOutput, ValuePolicy};
+use crate::model::Model;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+#[derive(Clone, Debug)]
+pub struct ReplayOptions {
+    pub tick_ns: i64,
+    /// Seconds from the bag's first message; messages outside are ignored.
+    pub start_s: Option<f64>,
+    pub end_s: Option<f64>,
+}
+
+/// What a replay did.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct ReplaySummary {
+    pub policy_id: String,
+    pub ticks: u64,
+    pub messages: u64,
+    pub undecodable: u64,
+    pub inputs_rejected: u64,
+    pub policy_faults: u64,
+    pub actions: BTreeMap<String, u64>,
+    pub mean_physiological_wellbeing: f64,
+    pub social_wellbeing: f64,
+    pub truncated: Option<String>,
+}
+
+/// Runs the loop over `bag`, calling `on_tick` with each tick's time and
+/// output.
+pub fn replay(
+    bag: &BagInputs,
+    model: Model,
+    policy: Box<dyn ValuePolicy>,
+    inputs: InputConfig,
+    opts: &ReplayOptions,
+    mut on_tick: impl FnMut(i64, &TickOutput) -> Result<(), BagError>,
+) -> Result<ReplaySummary, BagError> {
+    let mut lp = DecisionLoop::new(model, policy, inputs, None);
+    // Ticks fall on the grid of the period (as the synthetic sessions' and
+    // a node started on a whole second do), from the first message's slot.
+    let first = bag
+        .messages
+        .first()
+        .map_or(0, |m| m.log_ns.div_euclid(opts.tick_ns) * opts.tick_ns);
+    let last = bag.messages.last().map_or(0, |m| m.log_ns);
+    let at = |s: f64| first + (s * 1e9).round() as i64;
+    let (from, to) = (
+        opts.start_s.map_or(first, at),
+        opts.end_s.map_or(last, at).min(last),
+    );
+    let mut summary = ReplaySummary {
+        truncated: bag.truncated.clone(),
+        ..Default::default()
+    };
+    let mut msgs = bag
+        .messages
+        .iter()
+        .filter(|m| m.log_ns >= from && m.log_ns <= to)
+        .peekable();
+    let mut phys = 0.0;
+    let mut t = from;
+    while t <= to {
+        while let Some(m) = msgs.next_if(|m| m.log_ns <= t) {
+            summary.messages += 1;
+            match &m.input {
+                Some(input) => {
+                    let _ = lp.inputs.receive(m.log_ns, input.clone());
+                }
+                None => {
+                    summary.undecodable += 1;
+                    lp.inputs.undecodable();
+                }
+            }
+        }
+        let out = lp.tick(t);
+        phys += out.state.physiological_wellbeing;
+        *summary
+            .actions
+            .entry(out.state.action_name.clone())
+            .or_default() += 1;
+        summary.social_wellbeing = out.state.social_wellbeing;
+        on_tick(t, &out)?;
+        t += opts.tick_ns;
+    }
+    summary.ticks = lp.counters.ticks;
+    summary.policy_faults = lp.counters.policy_faults;
+    summary.inputs_rejected = lp.inputs.rejected.total();
+    summary.policy_id = lp.policy_id().to_string();
+    summary.mean_physiological_wellbeing = if summary.ticks > 0 {
+        phys / summary.ticks as f64
+    } else {
+        0.0
+    };
+    Ok(summary)
+}
+
+/// A writer for replay output: the node's two output topics.
+pub fn output_bag(
+    path: &Path,
+    action_topic: &str,
+    state_topic: &str,
+) -> Result<BagWriter<std::io::BufWriter<std::fs::File>>, BagError> {
+    let mut w = BagWriter::create(path)?;
+    w.channel(
+        action_topic,
+        "mini_decision_msgs/msg/ActionCommand",
+        &offered_qos(true, true),
+    )?;
+    w.channel(
+        state_topic,
+        "mini_decision_msgs/msg/DecisionState",
+        &offered_qos(true, false),
+    )?;
+    Ok(w)
+}

@@ -1,0 +1,164 @@
+//! `synth-bag` and `replay`: ROS 2 MCAP sessions without the robot.
+
+use super::SimWorldArgs;
+use anyhow::Result;
+use clap::Args;
+use mini_decision::bag::replay::{ReplayOptions, output_bag, replay};
+use mini_decision::bag::{BagWriter, InputTopics, read_inputs, synth};
+use mini_decision::decision::ValuePolicy;
+use mini_decision::model::{Model, ModelConfig};
+use mini_decision::policy::onnx::OnnxPolicy;
+use mini_decision::ros::params::NodeConfig;
+use std::path::{Path, PathBuf};
+
+/// The node's configuration: topics, thresholds, model.
+#[derive(Args, Clone)]
+pub struct NodeParams {
+    /// A ROS 2 parameters file for the node (default: the built-in values,
+    /// as config/node.yaml).
+    #[arg(long, value_name = "FILE")]
+    params_file: Option<PathBuf>,
+}
+
+impl NodeParams {
+    fn load(&self) -> Result<(NodeConfig, Model)> {
+        let files: Vec<PathBuf> = self.params_file.iter().cloned().collect();
+        let cfg = NodeConfig::load(&files, &[], "/mini_decision")?;
+        let model = Model::new(if cfg.model_config.is_empty() {
+            ModelConfig::default()
+        } else {
+            ModelConfig::from_file(Path::new(&cfg.model_config))?
+        });
+        Ok((cfg, model))
+    }
+}
+
+#[derive(Args)]
+pub struct SynthArgs {
+    /// The MCAP file to write.
+    #[arg(long, value_name = "FILE")]
+    out: PathBuf,
+    #[arg(long, default_value_t = 10.0)]
+    minutes: f64,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[command(flatten)]
+    node: NodeParams,
+    #[command(flatten)]
+    sim: SimWorldArgs,
+}
+
+pub fn synth_bag(args: &SynthArgs) -> Result<()> {
+    anyhow::ensure!(
+        args.minutes.is_finite() && args.minutes > 0.0,
+        "--minutes must be a positive number"
+    );
+    let (cfg, model) = args.node.load()?;
+    let sim = args.sim.load(&model)?;
+    let mut w = BagWriter::create(&args.out)?;
+    let s = synth::synth(
+        &mut w,
+        &InputTopics::from(&cfg.topics),
+        &model,
+        sim,
+        Box::new(OnnxPolicy::shipped()?),
+        cfg.inputs(),
+        args.minutes,
+        args.seed,
+    )?;
+    w.finish()?;
+    println!(
+        "{}: {} ticks, {} face, {} light, {} touch, {} agenda messages",
+        args.out.display(),
+        s.ticks,
+        s.face_messages,
+        s.light_messages,
+        s.touch_messages,
+        s.agenda_messages
+    );
+    Ok(())
+}
+
+#[derive(Args)]
+pub struct ReplayArgs {
+    /// A ROS 2 bag: an .mcap file or a rosbag2 directory.
+    bag: PathBuf,
+    /// The policy (default: the node's policy_path, else the embedded one).
+    #[arg(long, value_name = "FILE")]
+    policy: Option<PathBuf>,
+    /// Write ActionCommand and DecisionState, one per tick, to this MCAP file.
+    #[arg(long, value_name = "OUT.mcap")]
+    out: Option<PathBuf>,
+    /// Seconds from the bag's start where replay begins.
+    #[arg(long)]
+    start: Option<f64>,
+    /// Seconds from the bag's start where replay ends.
+    #[arg(long)]
+    end: Option<f64>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    node: NodeParams,
+}
+
+pub fn replay_bag(args: &ReplayArgs) -> Result<()> {
+    let (cfg, model) = args.node.load()?;
+    let policy: Box<dyn ValuePolicy> = match &args.policy {
+        Some(p) => Box::new(OnnxPolicy::load(p)?),
+        None if cfg.policy_path.is_empty() => Box::new(OnnxPolicy::shipped()?),
+        None => Box::new(OnnxPolicy::load(
+            &Path::new(&cfg.models_dir).join(&cfg.policy_path),
+        )?),
+    };
+    let bag = read_inputs(&args.bag, &InputTopics::from(&cfg.topics))?;
+    if let Some(why) = &bag.truncated {
+        eprintln!(
+            "warning: {} ends early ({why}); replaying what it holds",
+            args.bag.display()
+        );
+    }
+    let mut out = match &args.out {
+        Some(p) => Some(output_bag(p, &cfg.topics.action, &cfg.topics.state)?),
+        None => None,
+    };
+    let opts = ReplayOptions {
+        tick_ns: (cfg.tick_period_s * 1e9).round() as i64,
+        start_s: args.start,
+        end_s: args.end,
+    };
+    let summary = replay(&bag, model, policy, cfg.inputs(), &opts, |t, tick| {
+        if let Some(w) = out.as_mut() {
+            if let Some(c) = &tick.command {
+                w.write(&cfg.topics.action, t, t, c)?;
+            }
+            w.write(&cfg.topics.state, t, t, &tick.state)?;
+        }
+        Ok(())
+    })?;
+    if let Some(w) = out {
+        w.finish()?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!(
+            "{}: {} ticks, {} messages ({} undecodable, {} rejected), policy {}, {} faults",
+            args.bag.display(),
+            summary.ticks,
+            summary.messages,
+            summary.undecodable,
+            summary.inputs_rejected,
+            summary.policy_id,
+            summary.policy_faults
+        );
+        println!(
+            "mean physiological well-being {:.2}, social well-being {:.2}",
+            summary.mean_physiological_wellbeing, summary.social_wellbeing
+        );
+        for (a, n) in &summary.actions {
+            println!("  {a:<16} {n:>7}");
+        }
+    }
+    Ok(())
+}

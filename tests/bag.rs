@@ -1,0 +1,171 @@
+//! MCAP bags: synthetic sessions, deterministic replay, bad files.
+
+use mini_decision::bag::replay::{ReplayOptions, replay};
+use mini_decision::bag::{BagWriter, InputTopics, read_inputs, synth};
+use mini_decision::decision::{InputConfig, ValuePolicy};
+use mini_decision::model::{Model, ModelConfig};
+use mini_decision::policy::onnx::OnnxPolicy;
+use mini_decision::ros::params::Topics;
+use mini_decision::world::SimConfig;
+use std::path::{Path, PathBuf};
+
+fn temp(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("mini-bag-{}-{name}", std::process::id()))
+}
+
+fn model() -> Model {
+    Model::new(ModelConfig::default())
+}
+
+fn topics() -> InputTopics {
+    InputTopics::from(&Topics::default())
+}
+
+fn policy() -> Box<dyn ValuePolicy> {
+    Box::new(OnnxPolicy::shipped().unwrap())
+}
+
+fn session(path: &Path, minutes: f64, seed: u64) -> Vec<u8> {
+    let m = model();
+    let sim =
+        SimConfig::from_yaml(mini_decision::world::sim::DEFAULT_SIM_YAML, "sim.yaml", &m).unwrap();
+    let mut w = BagWriter::create(path).unwrap();
+    let s = synth::synth(
+        &mut w,
+        &topics(),
+        &m,
+        sim,
+        policy(),
+        InputConfig::default(),
+        minutes,
+        seed,
+    )
+    .unwrap();
+    w.finish().unwrap();
+    s.decisions
+}
+
+fn replayed(path: &Path) -> (Vec<u8>, mini_decision::bag::replay::ReplaySummary) {
+    let bag = read_inputs(path, &topics()).unwrap();
+    let mut actions = Vec::new();
+    let opts = ReplayOptions {
+        tick_ns: 500_000_000,
+        start_s: None,
+        end_s: None,
+    };
+    let s = replay(
+        &bag,
+        model(),
+        policy(),
+        InputConfig::default(),
+        &opts,
+        |_, t| {
+            actions.push(t.state.action);
+            Ok(())
+        },
+    )
+    .unwrap();
+    (actions, s)
+}
+
+#[test]
+fn replaying_a_synthetic_session_reproduces_the_robots_decisions() {
+    let path = temp("synth.mcap");
+    let decided = session(&path, 3.0, 5);
+    assert_eq!(decided.len(), 360);
+    let (actions, summary) = replayed(&path);
+    assert_eq!(summary.ticks, 360);
+    assert_eq!(
+        actions, decided,
+        "replay must decide what the robot decided"
+    );
+    assert!(summary.actions.len() >= 4, "{:?}", summary.actions);
+    assert_eq!(summary.undecodable + summary.inputs_rejected, 0);
+    // The same seed writes the same bytes.
+    let again = temp("synth2.mcap");
+    session(&again, 3.0, 5);
+    assert_eq!(
+        std::fs::read(&path).unwrap(),
+        std::fs::read(&again).unwrap()
+    );
+    std::fs::remove_file(path).ok();
+    std::fs::remove_file(again).ok();
+}
+
+#[test]
+fn a_truncated_bag_replays_up_to_the_break() {
+    let path = temp("full.mcap");
+    session(&path, 4.0, 1);
+    let bytes = std::fs::read(&path).unwrap();
+    let cut = temp("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 6 / 10]).unwrap();
+    let bag = read_inputs(&cut, &topics()).unwrap();
+    assert!(bag.truncated.is_some(), "the break is reported");
+    let full = read_inputs(&path, &topics()).unwrap();
+    assert!(full.truncated.is_none());
+    assert!(!bag.messages.is_empty() && bag.messages.len() < full.messages.len());
+    assert_eq!(bag.messages[..], full.messages[..bag.messages.len()]);
+    std::fs::remove_file(path).ok();
+    std::fs::remove_file(cut).ok();
+}
+
+#[test]
+fn bad_files_are_refused_with_their_name_and_problem() {
+    let garbage = temp("garbage.mcap");
+    std::fs::write(&garbage, b"this is not an mcap file at all").unwrap();
+    let e = read_inputs(&garbage, &topics()).unwrap_err().to_string();
+    assert!(e.contains("garbage.mcap"), "{e}");
+    let empty = temp("empty.mcap");
+    std::fs::write(&empty, b"").unwrap();
+    assert!(read_inputs(&empty, &topics()).is_err());
+    let e = read_inputs(&temp("missing.mcap"), &topics())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("missing.mcap"), "{e}");
+
+    // A bag whose faces topic carries another type.
+    let wrong = temp("wrong.mcap");
+    let mut w = BagWriter::create(&wrong).unwrap();
+    w.channel(
+        "/mini/faces",
+        "sensor_msgs/msg/Illuminance",
+        &mini_decision::bag::offered_qos(false, false),
+    )
+    .unwrap();
+    w.write(
+        "/mini/faces",
+        1,
+        1,
+        &mini_decision::ros::msg::Illuminance::default(),
+    )
+    .unwrap();
+    w.finish().unwrap();
+    let e = read_inputs(&wrong, &topics()).unwrap_err().to_string();
+    assert!(
+        e.contains("/mini/faces") && e.contains("Illuminance"),
+        "{e}"
+    );
+
+    // A bag without the input topics.
+    let other = temp("other.mcap");
+    let mut w = BagWriter::create(&other).unwrap();
+    w.channel(
+        "/elsewhere",
+        "sensor_msgs/msg/Illuminance",
+        &mini_decision::bag::offered_qos(false, false),
+    )
+    .unwrap();
+    w.write(
+        "/elsewhere",
+        1,
+        1,
+        &mini_decision::ros::msg::Illuminance::default(),
+    )
+    .unwrap();
+    w.finish().unwrap();
+    let e = read_inputs(&other, &topics()).unwrap_err().to_string();
+    assert!(e.contains("none of the input topics"), "{e}");
+    for p in [garbage, empty, wrong, other] {
+        std::fs::remove_file(p).ok();
+    }
+}
