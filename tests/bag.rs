@@ -169,3 +169,34 @@ fn bad_files_are_refused_with_their_name_and_problem() {
         std::fs::remove_file(p).ok();
     }
 }
+
+/// The shipped policy's decisions on the fixture session. Regenerate with
+/// `MINI_BLESS=1 cargo test --test bag golden` after an intended change.
+#[test]
+fn golden_decisions_of_the_shipped_policy_on_the_fixture() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let (actions, summary) = replayed(&dir.join("session-2min-seed3.mcap"));
+    assert_eq!(summary.policy_id, "474b8b739865");
+    let csv: String = std::iter::once("tick,action\n".to_string())
+        .chain(actions.iter().enumerate().map(|(k, a)| {
+            let name = mini_decision::model::Action::from_index((*a).into())
+                .unwrap()
+                .name();
+            format!("{},{name}\n", k + 1)
+        }))
+        .collect();
+    let golden = dir.join("session-2min-seed3.decisions.csv");
+    if std::env::var_os("MINI_BLESS").is_some() {
+        std::fs::write(&golden, &csv).unwrap();
+    }
+    let want = std::fs::read_to_string(&golden).unwrap();
+    if let Some((k, (a, b))) = want
+        .lines()
+        .zip(csv.lines())
+        .enumerate()
+        .find(|(_, (a, b))| a != b)
+    {
+        panic!("line {}: expected `{a}`, replay decided `{b}`", k + 1);
+    }
+    assert_eq!(want.lines().count(), csv.lines().count());
+}
