@@ -185,3 +185,36 @@ fn config_hash_matches_the_library() {
         mini_decision::model::ModelConfig::default().sha256()
     );
 }
+
+#[test]
+fn synth_bag_then_replay_gives_byte_identical_output_and_bad_bags_fail_cleanly() {
+    let dir = std::env::temp_dir().join(format!("mini-cli-bag-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bag = dir.join("s.mcap");
+    let b = bag.to_str().unwrap();
+    let o = run(&["synth-bag", "--out", b, "--minutes", "1", "--seed", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let outs: Vec<Vec<u8>> = (0..2)
+        .map(|k| {
+            let out = dir.join(format!("out{k}.mcap"));
+            let o = run(&["replay", b, "--out", out.to_str().unwrap(), "--json"]);
+            assert!(o.status.success(), "{}", stderr(&o));
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            assert_eq!(v["ticks"], 120);
+            std::fs::read(out).unwrap()
+        })
+        .collect();
+    assert_eq!(outs[0], outs[1], "same bag and policy, same bytes");
+    let o = run(&["replay", b, "--start", "10", "--end", "20", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["ticks"], 21, "ticks at 10.0, 10.5, ... 20.0 s");
+
+    let junk = dir.join("junk.mcap");
+    std::fs::write(&junk, b"\x89MCAP0\r\n but then nothing").unwrap();
+    assert_clean_failure(&run(&["replay", junk.to_str().unwrap()]), "junk.mcap");
+    assert_clean_failure(
+        &run(&["replay", dir.join("none.mcap").to_str().unwrap()]),
+        "none.mcap",
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
