@@ -546,3 +546,37 @@ fn a_policy_emitting_nan_falls_back_and_undecodable_messages_are_counted() {
     });
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Ticks that fall behind are skipped and counted, never bunched: on a
+/// paused clock, when the loop is held up 3.5 periods after the tick at
+/// 0.5 s, the slot at 1.0 s runs once, late, the slots at 1.5 and 2.0 s are
+/// skipped (and counted), and the next tick waits for 2.5 s.
+#[test]
+fn late_ticks_are_skipped_not_bunched() {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_time()
+        .start_paused(true)
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        let period = Duration::from_millis(500);
+        let mut ticker = tokio::time::interval(period);
+        ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        let first = ticker.tick().await;
+        let second = ticker.tick().await;
+        assert_eq!(ticks_skipped(first, second, period), 0);
+        // The work of a tick takes 3.5 periods.
+        tokio::time::advance(period * 7 / 2).await;
+        let late = ticker.tick().await;
+        let ran_late_at = tokio::time::Instant::now();
+        let next = ticker.tick().await;
+        assert_eq!(late - first, period * 2, "the missed slot runs once");
+        assert!(
+            tokio::time::Instant::now() - ran_late_at >= period / 4,
+            "no burst: the next tick waited for its slot"
+        );
+        assert_eq!(next - first, period * 5);
+        assert_eq!(ticks_skipped(second, late, period), 0);
+        assert_eq!(ticks_skipped(late, next, period), 2);
+    });
+}

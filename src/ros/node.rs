@@ -421,8 +421,7 @@ pub async fn run(
             },
             at = ticker.tick() => {
                 if let Some(prev) = last_tick {
-                    let behind = (at - prev).as_secs_f64() / period.as_secs_f64();
-                    let skipped = (behind.round() as u64).saturating_sub(1);
+                    let skipped = ticks_skipped(prev, at, period);
                     if skipped > 0 {
                         lp.skipped(skipped);
                     }
@@ -476,6 +475,18 @@ pub async fn run(
     drop(node); // tells the spinner to stop
     let _ = tokio::time::timeout(Duration::from_secs(1), spin).await;
     Ok(summary)
+}
+
+/// Ticks the clock passed between two ticks that ran: with tokio's
+/// `MissedTickBehavior::Skip`, a late tick runs once and the schedule moves
+/// to the next slot, so the gap says how many were skipped.
+pub fn ticks_skipped(
+    prev: tokio::time::Instant,
+    at: tokio::time::Instant,
+    period: Duration,
+) -> u64 {
+    let behind = (at - prev).as_secs_f64() / period.as_secs_f64();
+    (behind.round() as u64).saturating_sub(1)
 }
 
 fn receive<E: std::fmt::Debug>(lp: &mut DecisionLoop, r: Result<Input, E>) {
