@@ -1,6 +1,6 @@
 //! Synthetic sessions: what the robot's drivers would record while the
 //! shipped policy runs Mini in the simulated world — face detections at
-//! ~15 Hz (empty arrays when no face), illuminance at ~5 Hz, touch presses,
+//! 16 Hz (empty arrays when no face), illuminance at ~5 Hz, touch presses,
 //! agenda events. The robot's own decisions come from the same decision
 //! loop that replay runs, fed the same messages, so replaying a synthetic
 //! bag with the same policy reproduces them.
@@ -107,6 +107,8 @@ pub fn synth<W: Write + Seek>(
         // What the world does while the robot performs the action, recorded
         // as the drivers publish it during the next half second.
         let seen = world.perceive(model, brain.state(), action);
+        // Written, and heard by the robot, in receive order, as rosbag2 does.
+        let mut pending: Vec<(i64, Input)> = Vec::new();
         for f in 0..8i64 {
             let ft = t + 1 + f * FACE_NS;
             let n = k * 8 + f as u64;
@@ -119,20 +121,24 @@ pub fn synth<W: Write + Seek>(
                 header: msg::Header::at(ft, "camera"),
                 detections,
             };
-            record(w, &mut brain, &topics.faces, ft, Input::Faces(m))?;
+            pending.push((ft, Input::Faces(m)));
             s.face_messages += 1;
         }
-        // Illuminance at 5 Hz: every 200 ms of session time.
-        let mut lt = (t / 200_000_000 + 1) * 200_000_000;
+        // Illuminance at 5 Hz: every 200 ms of session time (1 ns past the
+        // slot, like the faces, so a message never lands on a tick).
+        let mut lt = t.div_euclid(200_000_000) * 200_000_000;
+        if lt < t {
+            lt += 200_000_000;
+        }
         while lt < t + TICK_NS {
             let jitter = ((lt / 200_000_000) % 5) as f64 - 2.0;
             let lux = (seen.light / 100.0 * lux_full_scale + jitter).max(0.0);
             let m = msg::Illuminance {
-                header: msg::Header::at(lt, "light_sensor"),
+                header: msg::Header::at(lt + 1, "light_sensor"),
                 illuminance: lux,
                 variance: 0.0,
             };
-            record(w, &mut brain, &topics.light, lt, Input::Light(m))?;
+            pending.push((lt + 1, Input::Light(m)));
             s.light_messages += 1;
             lt += 200_000_000;
         }
@@ -143,7 +149,7 @@ pub fn synth<W: Write + Seek>(
                     sensor: msg::Touch::SENSOR_BELLY,
                     pressed,
                 };
-                record(w, &mut brain, &topics.touch, t + dt, Input::Touch(m))?;
+                pending.push((t + dt, Input::Touch(m)));
                 s.touch_messages += 1;
             }
         }
@@ -161,8 +167,18 @@ pub fn synth<W: Write + Seek>(
                 id: format!("synth-{events}"),
                 text: format!("synthetic {what} #{events}"),
             };
-            record(w, &mut brain, &topics.agenda, at, Input::Agenda(m))?;
+            pending.push((at, Input::Agenda(m)));
             s.agenda_messages += 1;
+        }
+        pending.sort_by_key(|(at, _)| *at);
+        for (at, input) in pending {
+            let topic = match input {
+                Input::Faces(_) => &topics.faces,
+                Input::Light(_) => &topics.light,
+                Input::Touch(_) => &topics.touch,
+                Input::Agenda(_) => &topics.agenda,
+            };
+            record(w, &mut brain, topic, at, input)?;
         }
     }
     s.ticks = ticks;
