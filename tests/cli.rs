@@ -218,3 +218,44 @@ fn synth_bag_then_replay_gives_byte_identical_output_and_bad_bags_fail_cleanly()
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn replay_expect_guards_the_golden_decisions_and_compare_reports_disagreement() {
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data");
+    let bag = format!("{data}/session-2min-seed3.mcap");
+    let golden = format!("{data}/session-2min-seed3.decisions.csv");
+    let o = run(&["replay", &bag, "--expect", &golden]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // One decision changed: exit non-zero, the first difference named.
+    let text = std::fs::read_to_string(&golden).unwrap();
+    let changed = text.replacen("\n100,", "\n100,x", 1);
+    let bad = std::env::temp_dir().join(format!("mini-bad-{}.csv", std::process::id()));
+    std::fs::write(&bad, changed).unwrap();
+    assert_clean_failure(
+        &run(&["replay", &bag, "--expect", bad.to_str().unwrap()]),
+        "line 101",
+    );
+    std::fs::remove_file(bad).ok();
+    // The same policy agrees with itself everywhere; another one does not.
+    let models = concat!(env!("CARGO_MANIFEST_DIR"), "/models");
+    let o = run(&[
+        "replay",
+        &bag,
+        "--compare",
+        &format!("{models}/rainbow.onnx"),
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["shadow_agreement"], 1.0);
+    let o = run(&[
+        "replay",
+        &bag,
+        "--compare",
+        &format!("{models}/ddqn.onnx"),
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let agree = v["shadow_agreement"].as_f64().unwrap();
+    assert!(agree < 1.0, "{agree}");
+    assert!(!v["disagreements"].as_array().unwrap().is_empty());
+}

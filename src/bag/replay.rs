@@ -31,6 +31,11 @@ pub struct ReplaySummary {
     pub mean_physiological_wellbeing: f64,
     pub social_wellbeing: f64,
     pub truncated: Option<String>,
+    /// With a shadow policy: the fraction of ticks it chose the same action,
+    /// and the ticks where it did not.
+    pub shadow_agreement: Option<f64>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub disagreements: Vec<u64>,
 }
 
 /// Runs the loop over `bag`, calling `on_tick` with each tick's time and
@@ -41,9 +46,24 @@ pub fn replay(
     policy: Box<dyn ValuePolicy>,
     inputs: InputConfig,
     opts: &ReplayOptions,
+    on_tick: impl FnMut(i64, &TickOutput) -> Result<(), BagError>,
+) -> Result<ReplaySummary, BagError> {
+    replay_with_shadow(bag, model, policy, None, inputs, opts, on_tick)
+}
+
+/// [`replay`], with a second policy shown the same states (it never acts).
+pub fn replay_with_shadow(
+    bag: &BagInputs,
+    model: Model,
+    policy: Box<dyn ValuePolicy>,
+    shadow: Option<Box<dyn ValuePolicy>>,
+    inputs: InputConfig,
+    opts: &ReplayOptions,
     mut on_tick: impl FnMut(i64, &TickOutput) -> Result<(), BagError>,
 ) -> Result<ReplaySummary, BagError> {
     let mut lp = DecisionLoop::new(model, policy, inputs, None);
+    let shadowed = shadow.is_some();
+    lp.set_shadow(shadow);
     // Ticks fall on the grid of the period (as the synthetic sessions' and
     // a node started on a whole second do), from the first message's slot.
     let first = bag
@@ -87,6 +107,9 @@ pub fn replay(
             .entry(out.state.action_name.clone())
             .or_default() += 1;
         summary.social_wellbeing = out.state.social_wellbeing;
+        if shadowed && out.state.shadow_action != out.state.action {
+            summary.disagreements.push(out.state.tick);
+        }
         on_tick(t, &out)?;
         t += opts.tick_ns;
     }
@@ -94,6 +117,7 @@ pub fn replay(
     summary.policy_faults = lp.counters.policy_faults;
     summary.inputs_rejected = lp.inputs.rejected.total();
     summary.policy_id = lp.policy_id().to_string();
+    summary.shadow_agreement = lp.shadow_agreement();
     summary.mean_physiological_wellbeing = if summary.ticks > 0 {
         phys / summary.ticks as f64
     } else {

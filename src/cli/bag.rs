@@ -1,9 +1,9 @@
 //! `synth-bag` and `replay`: ROS 2 MCAP sessions without the robot.
 
 use super::SimWorldArgs;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
-use mini_decision::bag::replay::{ReplayOptions, output_bag, replay};
+use mini_decision::bag::replay::{ReplayOptions, output_bag, replay, replay_with_shadow};
 use mini_decision::bag::{BagWriter, InputTopics, read_inputs, synth};
 use mini_decision::decision::ValuePolicy;
 use mini_decision::model::{Model, ModelConfig};
@@ -98,8 +98,45 @@ pub struct ReplayArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
+    /// Also run this policy on the same session: where and how often it
+    /// disagrees, and how the well-being differs.
+    #[arg(long, value_name = "OTHER.onnx")]
+    compare: Option<PathBuf>,
+    /// Fail (exit 1, first difference printed) unless the decisions equal
+    /// this CSV (`tick,action`, as `--write-decisions` writes it).
+    #[arg(long, value_name = "decisions.csv")]
+    expect: Option<PathBuf>,
+    /// Write the decisions as CSV (`tick,action`), for a later `--expect`.
+    #[arg(long, value_name = "decisions.csv")]
+    write_decisions: Option<PathBuf>,
     #[command(flatten)]
     node: NodeParams,
+}
+
+/// The decisions as `tick,action` lines, with a header.
+fn decisions_csv(actions: &[(u64, String)]) -> String {
+    let mut out = String::from("tick,action\n");
+    for (tick, a) in actions {
+        out.push_str(&format!("{tick},{a}\n"));
+    }
+    out
+}
+
+/// The first line where two decision lists differ.
+fn first_difference(want: &str, got: &str) -> Option<String> {
+    let (w, g): (Vec<&str>, Vec<&str>) = (want.lines().collect(), got.lines().collect());
+    for k in 0..w.len().max(g.len()) {
+        let (a, b) = (w.get(k), g.get(k));
+        if a != b {
+            return Some(format!(
+                "line {}: expected `{}`, replay decided `{}`",
+                k + 1,
+                a.unwrap_or(&"(end)"),
+                b.unwrap_or(&"(end)")
+            ));
+        }
+    }
+    None
 }
 
 pub fn replay_bag(args: &ReplayArgs) -> Result<()> {
@@ -127,20 +164,54 @@ pub fn replay_bag(args: &ReplayArgs) -> Result<()> {
         start_s: args.start,
         end_s: args.end,
     };
-    let summary = replay(&bag, model, policy, cfg.inputs(), &opts, |t, tick| {
-        if let Some(w) = out.as_mut() {
-            if let Some(c) = &tick.command {
-                w.write(&cfg.topics.action, t, t, c)?;
+    // The other policy twice: as a shadow on the same states, and on its own.
+    let load_other = || args.compare.as_deref().map(OnnxPolicy::load).transpose();
+    let shadow = load_other()?.map(|p| Box::new(p) as Box<dyn ValuePolicy>);
+    let compare = load_other()?;
+    let mut decided: Vec<(u64, String)> = Vec::new();
+    let summary = replay_with_shadow(
+        &bag,
+        model.clone(),
+        policy,
+        shadow,
+        cfg.inputs(),
+        &opts,
+        |t, tick| {
+            decided.push((tick.state.tick, tick.state.action_name.clone()));
+            if let Some(w) = out.as_mut() {
+                if let Some(c) = &tick.command {
+                    w.write(&cfg.topics.action, t, t, c)?;
+                }
+                w.write(&cfg.topics.state, t, t, &tick.state)?;
             }
-            w.write(&cfg.topics.state, t, t, &tick.state)?;
-        }
-        Ok(())
-    })?;
+            Ok(())
+        },
+    )?;
     if let Some(w) = out {
         w.finish()?;
     }
+    let csv = decisions_csv(&decided);
+    if let Some(path) = &args.write_decisions {
+        std::fs::write(path, &csv).with_context(|| format!("writing {}", path.display()))?;
+    }
+    // The other policy on its own, for the well-being it would have given.
+    let other = match compare {
+        Some(p) => Some(replay(
+            &bag,
+            model,
+            Box::new(p),
+            cfg.inputs(),
+            &opts,
+            |_, _| Ok(()),
+        )?),
+        None => None,
+    };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        let mut v = serde_json::to_value(&summary)?;
+        if let (Some(o), Some(map)) = (&other, v.as_object_mut()) {
+            map.insert("compare".into(), serde_json::to_value(o)?);
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
             "{}: {} ticks, {} messages ({} undecodable, {} rejected), policy {}, {} faults",
@@ -159,6 +230,41 @@ pub fn replay_bag(args: &ReplayArgs) -> Result<()> {
         for (a, n) in &summary.actions {
             println!("  {a:<16} {n:>7}");
         }
+    }
+    if let Some(o) = other.as_ref().filter(|_| !args.json) {
+        let agree = summary.shadow_agreement.unwrap_or(0.0);
+        let first: Vec<String> = summary
+            .disagreements
+            .iter()
+            .take(10)
+            .map(u64::to_string)
+            .collect();
+        println!(
+            "compare {}: agrees on {:.1}% of the same states ({} ticks differ; first: {})",
+            o.policy_id,
+            100.0 * agree,
+            summary.disagreements.len(),
+            if first.is_empty() {
+                "none".to_string()
+            } else {
+                first.join(", ")
+            }
+        );
+        println!(
+            "  on its own: physiological well-being {:.2} ({:+.2}), social well-being {:.2} ({:+.2})",
+            o.mean_physiological_wellbeing,
+            o.mean_physiological_wellbeing - summary.mean_physiological_wellbeing,
+            o.social_wellbeing,
+            o.social_wellbeing - summary.social_wellbeing
+        );
+    }
+    if let Some(path) = &args.expect {
+        let want =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        if let Some(diff) = first_difference(&want, &csv) {
+            anyhow::bail!("decisions differ from {}: {diff}", path.display());
+        }
+        eprintln!("decisions match {}", path.display());
     }
     Ok(())
 }
