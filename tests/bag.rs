@@ -200,3 +200,36 @@ fn golden_decisions_of_the_shipped_policy_on_the_fixture() {
     }
     assert_eq!(want.lines().count(), csv.lines().count());
 }
+
+#[test]
+fn the_recorder_rotates_and_every_file_is_a_complete_bag() {
+    use mini_decision::bag::recorder::{Recorder, RecorderConfig};
+    use mini_decision::ros::msg;
+    let dir = temp("rec");
+    let mut r = Recorder::new(
+        RecorderConfig {
+            dir: dir.clone(),
+            max_bytes: 1, // every message starts a new file
+            max_age: std::time::Duration::from_secs(3600),
+        },
+        Topics::default(),
+    )
+    .unwrap();
+    for k in 0..3i64 {
+        let m = msg::Illuminance {
+            header: msg::Header::at(k, "lux"),
+            illuminance: 100.0 * k as f64,
+            variance: 0.0,
+        };
+        r.write("/mini/light", k + 1, k + 1, &m).unwrap();
+    }
+    let files = r.finish().unwrap();
+    assert_eq!(files.len(), 3);
+    for (k, f) in files.iter().enumerate() {
+        let bag = read_inputs(f, &topics()).unwrap();
+        assert!(bag.truncated.is_none(), "{} is complete", f.display());
+        assert_eq!(bag.messages.len(), 1);
+        assert_eq!(bag.messages[0].log_ns, k as i64 + 1);
+    }
+    std::fs::remove_dir_all(dir).ok();
+}

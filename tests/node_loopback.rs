@@ -41,6 +41,7 @@ fn options(cfg: NodeConfig, domain_id: u16, max_ticks: Option<u64>) -> RunOption
         discovery: DiscoveryRange::Localhost,
         max_ticks,
         status_line: false,
+        record: None,
     }
 }
 
@@ -579,4 +580,110 @@ fn late_ticks_are_skipped_not_bunched() {
         assert_eq!(ticks_skipped(second, late, period), 0);
         assert_eq!(ticks_skipped(late, next, period), 2);
     });
+}
+
+/// The black box: a recording of the live node replays to the same
+/// decisions, tick for tick.
+#[test]
+fn a_recording_replays_to_the_live_nodes_decisions() {
+    use mini_decision::bag::replay::{ReplayOptions, replay};
+    use mini_decision::bag::{InputTopics, read_inputs};
+    use mini_decision::decision::InputConfig;
+    use mini_decision::ros::cdr;
+    let dir = temp_dir("record");
+    let rec = dir.join("rec");
+    let mut opts = options(config(&dir), 165, None);
+    opts.record = Some(mini_decision::bag::recorder::RecorderConfig {
+        dir: rec.clone(),
+        max_bytes: 64 << 20,
+        max_age: Duration::from_secs(600),
+    });
+    let rt = runtime();
+    rt.block_on(async {
+        let (stop, stopped) = watch::channel(false);
+        let mut stop_rx = stopped.clone();
+        let node = node::run(opts, async move {
+            let _ = stop_rx.wait_for(|s| *s).await;
+        });
+        let test = async {
+            let mut t = tester(165);
+            let faces = advertise::<msg::Detection2DArray>(
+                &mut t,
+                &name("/mini/faces"),
+                FACES_TYPE,
+                sensor_qos(),
+            )
+            .unwrap();
+            let light = advertise::<msg::Illuminance>(
+                &mut t,
+                &name("/mini/light"),
+                LIGHT_TYPE,
+                sensor_qos(),
+            )
+            .unwrap();
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            // Four seconds of a user coming and going in changing light.
+            for k in 0..80u32 {
+                let score = if (k / 20) % 2 == 0 { 0.95 } else { 0.1 };
+                let _ = faces.publish(face_msg(score));
+                let _ = light.publish(msg::Illuminance {
+                    header: msg::Header::at(now_ns(), "light"),
+                    illuminance: if k < 40 { 400.0 } else { 30.0 },
+                    variance: 0.0,
+                });
+                sleep(Duration::from_millis(50)).await;
+            }
+            let _ = stop.send(true);
+        };
+        let (summary, ()) = tokio::join!(node, test);
+        assert!(summary.unwrap().ticks >= 20);
+    });
+    let files: Vec<PathBuf> = std::fs::read_dir(&rec)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(files.len(), 1);
+    // What the live node decided, as it recorded it.
+    let bytes = std::fs::read(&files[0]).unwrap();
+    let mut live = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic == "/mini/decision/state" {
+            let s: msg::DecisionState = cdr::decode(&m.data).unwrap();
+            live.push((s.tick, s.action, s.user));
+        }
+    }
+    assert!(live.len() >= 20);
+    let bag = read_inputs(&files[0], &InputTopics::from(&NodeConfig::default().topics)).unwrap();
+    assert!(
+        bag.messages.len() >= 100,
+        "inputs recorded: {}",
+        bag.messages.len()
+    );
+    let mut replayed = Vec::new();
+    let model = mini_decision::model::Model::new(mini_decision::model::ModelConfig::default());
+    let opts = ReplayOptions {
+        tick_ns: 100_000_000,
+        start_s: None,
+        end_s: None,
+    };
+    replay(
+        &bag,
+        model,
+        Box::new(OnnxPolicy::shipped().unwrap()),
+        InputConfig::default(),
+        &opts,
+        |_, t| {
+            replayed.push((t.state.tick, t.state.action, t.state.user));
+            Ok(())
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        replayed, live,
+        "replay of the recording decides as the live node did"
+    );
+    assert!(live.iter().any(|l| l.2 > 0.0), "the faces reached the node");
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -3,6 +3,7 @@
 //! messages, chunked and compressed, with a summary section and message
 //! indexes. Reading accepts a bare `.mcap` file or a rosbag2 directory.
 
+pub mod recorder;
 pub mod replay;
 pub mod synth;
 
@@ -140,6 +141,8 @@ pub struct InputTopics {
     pub light: String,
     pub touch: String,
     pub agenda: String,
+    /// The node's state topic: in a recording, its messages mark the ticks.
+    pub state: String,
 }
 
 impl From<&crate::ros::params::Topics> for InputTopics {
@@ -149,6 +152,7 @@ impl From<&crate::ros::params::Topics> for InputTopics {
             light: t.light.clone(),
             touch: t.touch.clone(),
             agenda: t.agenda.clone(),
+            state: t.state.clone(),
         }
     }
 }
@@ -171,6 +175,9 @@ pub struct BagInputs {
     pub truncated: Option<String>,
     /// Topics present and how many of their messages were used.
     pub per_topic: BTreeMap<String, u64>,
+    /// Tick times recorded by the node (its `DecisionState` messages), in
+    /// order; empty for a bag of inputs only.
+    pub tick_times: Vec<i64>,
 }
 
 /// The `.mcap` file of `path`: the file itself, or the first `.mcap` in a
@@ -236,6 +243,15 @@ pub fn read_inputs(path: &Path, topics: &InputTopics) -> Result<BagInputs, BagEr
                 break;
             }
         };
+        if m.channel.topic == topics.state
+            && m.channel
+                .schema
+                .as_ref()
+                .is_some_and(|s| s.name == "mini_decision_msgs/msg/DecisionState")
+        {
+            out.tick_times.push(m.log_time.min(i64::MAX as u64) as i64);
+            continue;
+        }
         let Some((_, ty)) = wanted.iter().find(|(t, _)| **t == m.channel.topic) else {
             continue;
         };
@@ -272,5 +288,6 @@ pub fn read_inputs(path: &Path, topics: &InputTopics) -> Result<BagInputs, BagEr
     // Receive order is what the node saw; a stable sort keeps ties in file
     // order.
     out.messages.sort_by_key(|m| m.log_ns);
+    out.tick_times.sort_unstable();
     Ok(out)
 }

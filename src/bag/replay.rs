@@ -66,11 +66,15 @@ pub fn replay_with_shadow(
     lp.set_shadow(shadow);
     // Ticks fall on the grid of the period (as the synthetic sessions' and
     // a node started on a whole second do), from the first message's slot.
-    let first = bag
+    let mut first = bag
         .messages
         .first()
         .map_or(0, |m| m.log_ns.div_euclid(opts.tick_ns) * opts.tick_ns);
-    let last = bag.messages.last().map_or(0, |m| m.log_ns);
+    let mut last = bag.messages.last().map_or(0, |m| m.log_ns);
+    if let (Some(&a), Some(&b)) = (bag.tick_times.first(), bag.tick_times.last()) {
+        first = first.min(a);
+        last = last.max(b);
+    }
     let at = |s: f64| first + (s * 1e9).round() as i64;
     let (from, to) = (
         opts.start_s.map_or(first, at),
@@ -86,8 +90,22 @@ pub fn replay_with_shadow(
         .filter(|m| m.log_ns >= from && m.log_ns <= to)
         .peekable();
     let mut phys = 0.0;
-    let mut t = from;
-    while t <= to {
+    // A recording carries the live node's tick times; a bag of inputs only
+    // ticks on the period's grid.
+    let grid = (0..)
+        .map(|k: i64| from + k * opts.tick_ns)
+        .take_while(|t| *t <= to);
+    let ticks: Box<dyn Iterator<Item = i64>> = if bag.tick_times.is_empty() {
+        Box::new(grid)
+    } else {
+        Box::new(
+            bag.tick_times
+                .iter()
+                .copied()
+                .filter(move |t| *t >= from && *t <= to),
+        )
+    };
+    for t in ticks {
         while let Some(m) = msgs.next_if(|m| m.log_ns <= t) {
             summary.messages += 1;
             match &m.input {
@@ -111,7 +129,6 @@ pub fn replay_with_shadow(
             summary.disagreements.push(out.state.tick);
         }
         on_tick(t, &out)?;
-        t += opts.tick_ns;
     }
     summary.ticks = lp.counters.ticks;
     summary.policy_faults = lp.counters.policy_faults;

@@ -28,6 +28,10 @@ pub struct NodeArgs {
     /// Print a live one-line status (default with --simulated-robot).
     #[arg(long)]
     status: bool,
+    /// Record every input and output to MCAP files in DIR (the black box:
+    /// rotated every 64 MB or 10 minutes, flushed every second).
+    #[arg(long, value_name = "DIR")]
+    record: Option<std::path::PathBuf>,
     #[command(flatten)]
     sim: SimWorldArgs,
 }
@@ -73,6 +77,14 @@ pub fn run(args: &NodeArgs, ros_args: &[String]) -> Result<()> {
         discovery: node::DiscoveryRange::from_env()?,
         max_ticks: args.ticks,
         status_line: args.status || args.simulated_robot,
+        record: args
+            .record
+            .clone()
+            .map(|dir| mini_decision::bag::recorder::RecorderConfig {
+                dir,
+                max_bytes: 64 << 20,
+                max_age: std::time::Duration::from_secs(600),
+            }),
     };
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()

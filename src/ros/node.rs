@@ -122,6 +122,8 @@ pub struct RunOptions {
     pub max_ticks: Option<u64>,
     /// Print a one-line status every tick.
     pub status_line: bool,
+    /// Record every input and output (the black-box recorder).
+    pub record: Option<crate::bag::recorder::RecorderConfig>,
 }
 
 /// What a run did, for the caller's report.
@@ -374,6 +376,14 @@ pub async fn run(
         ),
     );
 
+    let mut recorder = match &opts.record {
+        Some(rc) => Some(
+            crate::bag::recorder::Recorder::new(rc.clone(), cfg.topics.clone())
+                .map_err(anyhow::Error::from)?,
+        ),
+        None => None,
+    };
+    let topics = cfg.topics.clone();
     let mut faces_s = std::pin::pin!(faces.async_stream());
     let mut light_s = std::pin::pin!(light.async_stream());
     let mut touch_s = std::pin::pin!(touch.async_stream());
@@ -392,10 +402,10 @@ pub async fn run(
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
-            Some(r) = faces_s.next() => receive(&mut lp, r.map(|(m, _)| Input::Faces(m))),
-            Some(r) = light_s.next() => receive(&mut lp, r.map(|(m, _)| Input::Light(m))),
-            Some(r) = touch_s.next() => receive(&mut lp, r.map(|(m, _)| Input::Touch(m))),
-            Some(r) = agenda_s.next() => receive(&mut lp, r.map(|(m, _)| Input::Agenda(m))),
+            Some(r) = faces_s.next() => receive(&mut lp, recorder.as_mut(), &topics, r.map(|(m, _)| Input::Faces(m))),
+            Some(r) = light_s.next() => receive(&mut lp, recorder.as_mut(), &topics, r.map(|(m, _)| Input::Light(m))),
+            Some(r) = touch_s.next() => receive(&mut lp, recorder.as_mut(), &topics, r.map(|(m, _)| Input::Touch(m))),
+            Some(r) = agenda_s.next() => receive(&mut lp, recorder.as_mut(), &topics, r.map(|(m, _)| Input::Agenda(m))),
             Some(change) = changes.recv() => match change {
                 Change::Policy(p) => {
                     let (new_id, old) = (p.id().to_string(), lp.set_policy(p));
@@ -428,9 +438,20 @@ pub async fn run(
                 }
                 last_tick = Some(at);
                 let started = Instant::now();
-                let tick = lp.tick(now_ns());
+                let tick_ns = now_ns();
+                let tick = lp.tick(tick_ns);
                 latencies.record(started.elapsed());
                 publish(&out, &tick, &mut summary);
+                if let Some(r) = recorder.as_mut() {
+                    let written = tick
+                        .command
+                        .as_ref()
+                        .map_or(Ok(()), |c| r.write(&topics.action, tick_ns, tick_ns, c))
+                        .and_then(|()| r.write(&topics.state, tick_ns, tick_ns, &tick.state));
+                    if let Err(e) = written {
+                        say(LogLevel::Error, &format!("recording: {e}"));
+                    }
+                }
                 if let Some(f) = &tick.fault {
                     say(LogLevel::Warn, &format!("tick {}: heuristic decided ({f})", tick.state.tick));
                 }
@@ -489,10 +510,30 @@ pub fn ticks_skipped(
     (behind.round() as u64).saturating_sub(1)
 }
 
-fn receive<E: std::fmt::Debug>(lp: &mut DecisionLoop, r: Result<Input, E>) {
+fn receive<E: std::fmt::Debug>(
+    lp: &mut DecisionLoop,
+    recorder: Option<&mut crate::bag::recorder::Recorder>,
+    topics: &super::params::Topics,
+    r: Result<Input, E>,
+) {
+    let now = now_ns();
     match r {
         Ok(input) => {
-            if let Err(why) = lp.inputs.receive(now_ns(), input) {
+            // Recorded as received, whether the loop accepts it or not.
+            if let Some(rec) = recorder {
+                let written = match &input {
+                    Input::Faces(m) => rec.write(&topics.faces, now, m.header.stamp.as_nanos(), m),
+                    Input::Light(m) => rec.write(&topics.light, now, m.header.stamp.as_nanos(), m),
+                    Input::Touch(m) => rec.write(&topics.touch, now, m.header.stamp.as_nanos(), m),
+                    Input::Agenda(m) => {
+                        rec.write(&topics.agenda, now, m.header.stamp.as_nanos(), m)
+                    }
+                };
+                if let Err(e) = written {
+                    tracing::error!("recording: {e}");
+                }
+            }
+            if let Err(why) = lp.inputs.receive(now, input) {
                 tracing::debug!("input dropped: {why:?}");
             }
         }

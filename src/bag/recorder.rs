@@ -1,0 +1,137 @@
+//! The black-box recorder: every input message as the node received it and
+//! every output, in MCAP files rotated by size and age, flushed every second
+//! so that a crash loses at most the last second. A recording replays to the
+//! live node's decisions: its `DecisionState` messages give replay the tick
+//! times.
+
+use super::{BagError, BagWriter, offered_qos};
+use crate::ros::params::Topics;
+use serde::Serialize;
+use std::io::BufWriter;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+#[derive(Clone, Debug)]
+pub struct RecorderConfig {
+    pub dir: PathBuf,
+    /// Start a new file past this many bytes of messages.
+    pub max_bytes: u64,
+    /// ...or past this age.
+    pub max_age: Duration,
+}
+
+pub struct Recorder {
+    cfg: RecorderConfig,
+    topics: Topics,
+    out: Option<BagWriter<BufWriter<std::fs::File>>>,
+    opened: Instant,
+    bytes: u64,
+    last_flush: Instant,
+    part: u32,
+    /// Files finished so far, and the one being written.
+    pub files: Vec<PathBuf>,
+}
+
+impl Recorder {
+    pub fn new(cfg: RecorderConfig, topics: Topics) -> Result<Self, BagError> {
+        std::fs::create_dir_all(&cfg.dir).map_err(|e| BagError::Io {
+            path: cfg.dir.clone(),
+            problem: e.to_string(),
+        })?;
+        let mut r = Recorder {
+            cfg,
+            topics,
+            out: None,
+            opened: Instant::now(),
+            bytes: 0,
+            last_flush: Instant::now(),
+            part: 0,
+            files: Vec::new(),
+        };
+        r.open()?;
+        Ok(r)
+    }
+
+    fn open(&mut self) -> Result<(), BagError> {
+        let stamp = crate::ros::node::now_ns() / 1_000_000;
+        let path = self
+            .cfg
+            .dir
+            .join(format!("mini_decision_{stamp}_{:04}.mcap", self.part));
+        self.part += 1;
+        let mut w = BagWriter::create(&path)?;
+        let t = &self.topics;
+        let sensor = offered_qos(false, false);
+        w.channel(&t.faces, "vision_msgs/msg/Detection2DArray", &sensor)?;
+        w.channel(&t.light, "sensor_msgs/msg/Illuminance", &sensor)?;
+        w.channel(&t.touch, "mini_decision_msgs/msg/Touch", &sensor)?;
+        w.channel(
+            &t.agenda,
+            "mini_decision_msgs/msg/AgendaEvent",
+            &offered_qos(true, false),
+        )?;
+        w.channel(
+            &t.action,
+            "mini_decision_msgs/msg/ActionCommand",
+            &offered_qos(true, true),
+        )?;
+        w.channel(
+            &t.state,
+            "mini_decision_msgs/msg/DecisionState",
+            &offered_qos(true, false),
+        )?;
+        self.out = Some(w);
+        self.files.push(path);
+        self.opened = Instant::now();
+        self.bytes = 0;
+        Ok(())
+    }
+
+    /// Records one message on `topic` (received, or published, at `log_ns`).
+    pub fn write<T: Serialize>(
+        &mut self,
+        topic: &str,
+        log_ns: i64,
+        stamp_ns: i64,
+        m: &T,
+    ) -> Result<(), BagError> {
+        if self.bytes >= self.cfg.max_bytes || self.opened.elapsed() >= self.cfg.max_age {
+            self.rotate()?;
+        }
+        if let Some(w) = self.out.as_mut() {
+            w.write(topic, log_ns, stamp_ns, m)?;
+            self.bytes += 64; // a floor per message; the chunk sizes are the truth
+        }
+        if self.last_flush.elapsed() >= Duration::from_secs(1) {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Ends the current chunk and hands it to the OS.
+    pub fn flush(&mut self) -> Result<(), BagError> {
+        self.last_flush = Instant::now();
+        if let Some(w) = self.out.as_mut() {
+            w.flush()?;
+            if let Some(path) = self.files.last() {
+                self.bytes = std::fs::metadata(path).map_or(self.bytes, |m| m.len());
+            }
+        }
+        Ok(())
+    }
+
+    fn rotate(&mut self) -> Result<(), BagError> {
+        if let Some(w) = self.out.take() {
+            w.finish()?;
+        }
+        self.open()
+    }
+
+    /// Finishes the current file (summary and footer).
+    pub fn finish(mut self) -> Result<Vec<PathBuf>, BagError> {
+        if let Some(w) = self.out.take() {
+            w.finish()?;
+        }
+        Ok(self.files)
+    }
+}
