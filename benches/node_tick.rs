@@ -152,6 +152,7 @@ fn running_node() {
         discovery: node::DiscoveryRange::Localhost,
         max_ticks: Some(seconds * 2),
         status_line: false,
+        record: None,
     };
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
