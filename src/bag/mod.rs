@@ -231,12 +231,13 @@ pub fn read_inputs(path: &Path, topics: &InputTopics) -> Result<BagInputs, BagEr
     let stream =
         mcap::MessageStream::new(&bytes).map_err(|e| fmt(format!("not an MCAP file: {e}")))?;
     let mut out = BagInputs::default();
+    let mut raw: Vec<(i64, &str, Vec<u8>)> = Vec::new();
     for (k, m) in stream.enumerate() {
         let m = match m {
             Ok(m) => m,
             Err(e) => {
                 let why = format!("stopped after {k} messages: {e}");
-                if out.messages.is_empty() && k == 0 {
+                if raw.is_empty() && k == 0 {
                     return Err(fmt(why));
                 }
                 out.truncated = Some(why);
@@ -274,11 +275,21 @@ pub fn read_inputs(path: &Path, topics: &InputTopics) -> Result<BagInputs, BagEr
             )));
         }
         *out.per_topic.entry(m.channel.topic.clone()).or_default() += 1;
-        out.messages.push(BagInput {
-            log_ns: m.log_time.min(i64::MAX as u64) as i64,
-            input: decode_input(ty, &m.data),
-        });
+        raw.push((
+            m.log_time.min(i64::MAX as u64) as i64,
+            *ty,
+            m.data.into_owned(),
+        ));
     }
+    // Decompression is sequential; decoding is not (cores are free offline).
+    use rayon::prelude::*;
+    out.messages = raw
+        .into_par_iter()
+        .map(|(log_ns, ty, data)| BagInput {
+            log_ns,
+            input: decode_input(ty, &data),
+        })
+        .collect();
     if out.messages.is_empty() {
         return Err(fmt(format!(
             "none of the input topics ({}, {}, {}, {}) has a message",
