@@ -22,6 +22,13 @@ pub enum BagError {
     Format { path: PathBuf, problem: String },
 }
 
+const FACES: &str = "vision_msgs/msg/Detection2DArray";
+const LIGHT: &str = "sensor_msgs/msg/Illuminance";
+const TOUCH: &str = "mini_decision_msgs/msg/Touch";
+const AGENDA: &str = "mini_decision_msgs/msg/AgendaEvent";
+const ACTION: &str = "mini_decision_msgs/msg/ActionCommand";
+const STATE: &str = "mini_decision_msgs/msg/DecisionState";
+
 /// QoS metadata as rosbag2 stores it (numeric enums, which Humble and Jazzy
 /// both parse): reliable or best effort, volatile or transient local.
 pub fn offered_qos(reliable: bool, transient_local: bool) -> String {
@@ -92,6 +99,22 @@ impl<W: Write + Seek> BagWriter<W> {
             .map_err(|e| self.fail(e))?;
         self.channels.insert(topic.to_string(), cid);
         Ok(())
+    }
+
+    /// Declares the node's four input topics, with the QoS their drivers
+    /// offer (sensors best effort, the agenda reliable).
+    pub fn declare_inputs(&mut self, t: &InputTopics) -> Result<(), BagError> {
+        let sensor = offered_qos(false, false);
+        self.channel(&t.faces, FACES, &sensor)?;
+        self.channel(&t.light, LIGHT, &sensor)?;
+        self.channel(&t.touch, TOUCH, &sensor)?;
+        self.channel(&t.agenda, AGENDA, &offered_qos(true, false))
+    }
+
+    /// Declares the node's two output topics, with the QoS it offers.
+    pub fn declare_outputs(&mut self, action: &str, state: &str) -> Result<(), BagError> {
+        self.channel(action, ACTION, &offered_qos(true, true))?;
+        self.channel(state, STATE, &offered_qos(true, false))
     }
 
     /// Writes one message (receive time `log_ns`, source time `publish_ns`).
@@ -173,8 +196,6 @@ pub struct BagInputs {
     pub messages: Vec<BagInput>,
     /// Set when the file ended early (a power cut): the messages before it.
     pub truncated: Option<String>,
-    /// Topics present and how many of their messages were used.
-    pub per_topic: BTreeMap<String, u64>,
     /// Tick times recorded by the node (its `DecisionState` messages), in
     /// order; empty for a bag of inputs only.
     pub tick_times: Vec<i64>,
@@ -203,10 +224,10 @@ pub fn mcap_file(path: &Path) -> Result<PathBuf, BagError> {
 
 fn decode_input(ty: &str, data: &[u8]) -> Option<Input> {
     match ty {
-        "vision_msgs/msg/Detection2DArray" => cdr::decode(data).ok().map(Input::Faces),
-        "sensor_msgs/msg/Illuminance" => cdr::decode(data).ok().map(Input::Light),
-        "mini_decision_msgs/msg/Touch" => cdr::decode::<msg::Touch>(data).ok().map(Input::Touch),
-        "mini_decision_msgs/msg/AgendaEvent" => cdr::decode(data).ok().map(Input::Agenda),
+        FACES => cdr::decode(data).ok().map(Input::Faces),
+        LIGHT => cdr::decode(data).ok().map(Input::Light),
+        TOUCH => cdr::decode::<msg::Touch>(data).ok().map(Input::Touch),
+        AGENDA => cdr::decode(data).ok().map(Input::Agenda),
         _ => None,
     }
 }
@@ -223,10 +244,10 @@ pub fn read_inputs(path: &Path, topics: &InputTopics) -> Result<BagInputs, BagEr
         problem: e.to_string(),
     })?;
     let wanted = [
-        (&topics.faces, "vision_msgs/msg/Detection2DArray"),
-        (&topics.light, "sensor_msgs/msg/Illuminance"),
-        (&topics.touch, "mini_decision_msgs/msg/Touch"),
-        (&topics.agenda, "mini_decision_msgs/msg/AgendaEvent"),
+        (&topics.faces, FACES),
+        (&topics.light, LIGHT),
+        (&topics.touch, TOUCH),
+        (&topics.agenda, AGENDA),
     ];
     let stream =
         mcap::MessageStream::new(&bytes).map_err(|e| fmt(format!("not an MCAP file: {e}")))?;
@@ -245,10 +266,7 @@ pub fn read_inputs(path: &Path, topics: &InputTopics) -> Result<BagInputs, BagEr
             }
         };
         if m.channel.topic == topics.state
-            && m.channel
-                .schema
-                .as_ref()
-                .is_some_and(|s| s.name == "mini_decision_msgs/msg/DecisionState")
+            && m.channel.schema.as_ref().is_some_and(|s| s.name == STATE)
         {
             out.tick_times.push(m.log_time.min(i64::MAX as u64) as i64);
             continue;
@@ -274,7 +292,6 @@ pub fn read_inputs(path: &Path, topics: &InputTopics) -> Result<BagInputs, BagEr
                 m.channel.topic, m.channel.message_encoding
             )));
         }
-        *out.per_topic.entry(m.channel.topic.clone()).or_default() += 1;
         raw.push((
             m.log_time.min(i64::MAX as u64) as i64,
             *ty,

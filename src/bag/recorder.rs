@@ -4,7 +4,7 @@
 //! live node's decisions: its `DecisionState` messages give replay the tick
 //! times.
 
-use super::{BagError, BagWriter, offered_qos};
+use super::{BagError, BagWriter, InputTopics};
 use crate::ros::params::Topics;
 use serde::Serialize;
 use std::io::BufWriter;
@@ -60,26 +60,8 @@ impl Recorder {
             .join(format!("mini_decision_{stamp}_{:04}.mcap", self.part));
         self.part += 1;
         let mut w = BagWriter::create(&path)?;
-        let t = &self.topics;
-        let sensor = offered_qos(false, false);
-        w.channel(&t.faces, "vision_msgs/msg/Detection2DArray", &sensor)?;
-        w.channel(&t.light, "sensor_msgs/msg/Illuminance", &sensor)?;
-        w.channel(&t.touch, "mini_decision_msgs/msg/Touch", &sensor)?;
-        w.channel(
-            &t.agenda,
-            "mini_decision_msgs/msg/AgendaEvent",
-            &offered_qos(true, false),
-        )?;
-        w.channel(
-            &t.action,
-            "mini_decision_msgs/msg/ActionCommand",
-            &offered_qos(true, true),
-        )?;
-        w.channel(
-            &t.state,
-            "mini_decision_msgs/msg/DecisionState",
-            &offered_qos(true, false),
-        )?;
+        w.declare_inputs(&InputTopics::from(&self.topics))?;
+        w.declare_outputs(&self.topics.action, &self.topics.state)?;
         self.out = Some(w);
         self.files.push(path);
         self.opened = Instant::now();

@@ -3,7 +3,7 @@
 //! to it. No wall-clock rule applies (no inference deadline), so the same
 //! bag and policy give the same decisions, byte for byte.
 
-use super::{BagError, BagInputs, BagWriter, offered_qos};
+use super::{BagError, BagInputs, BagWriter};
 use crate::decision::{DecisionLoop, InputConfig, TickOutput, ValuePolicy};
 use crate::model::Model;
 use serde::Serialize;
@@ -150,15 +150,6 @@ pub fn output_bag(
     state_topic: &str,
 ) -> Result<BagWriter<std::io::BufWriter<std::fs::File>>, BagError> {
     let mut w = BagWriter::create(path)?;
-    w.channel(
-        action_topic,
-        "mini_decision_msgs/msg/ActionCommand",
-        &offered_qos(true, true),
-    )?;
-    w.channel(
-        state_topic,
-        "mini_decision_msgs/msg/DecisionState",
-        &offered_qos(true, false),
-    )?;
+    w.declare_outputs(action_topic, state_topic)?;
     Ok(w)
 }

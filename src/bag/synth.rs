@@ -5,7 +5,7 @@
 //! loop that replay runs, fed the same messages, so replaying a synthetic
 //! bag with the same policy reproduces them.
 
-use super::{BagError, BagWriter, InputTopics, offered_qos};
+use super::{BagError, BagWriter, InputTopics};
 use crate::decision::{DecisionLoop, Input, InputConfig, ValuePolicy};
 use crate::model::{Action, AgendaKind, Model};
 use crate::ros::msg;
@@ -68,15 +68,7 @@ pub fn synth<W: Write + Seek>(
     minutes: f64,
     seed: u64,
 ) -> Result<SynthSummary, BagError> {
-    let sensor = offered_qos(false, false);
-    w.channel(&topics.faces, "vision_msgs/msg/Detection2DArray", &sensor)?;
-    w.channel(&topics.light, "sensor_msgs/msg/Illuminance", &sensor)?;
-    w.channel(&topics.touch, "mini_decision_msgs/msg/Touch", &sensor)?;
-    w.channel(
-        &topics.agenda,
-        "mini_decision_msgs/msg/AgendaEvent",
-        &offered_qos(true, false),
-    )?;
+    w.declare_inputs(topics)?;
     let lux_full_scale = inputs.lux_full_scale;
     let mut brain = DecisionLoop::new(model.clone(), policy, inputs, None);
     let mut world = SimWorld::new(sim, seed);

@@ -116,19 +116,25 @@ pub struct QueuedEvent {
 
 impl QueuedEvent {
     pub fn event(&self) -> Option<AgendaEvent> {
-        let kind = match self.kind {
-            msg::AgendaEvent::KIND_ACTIVITY => AgendaKind::Activity,
-            msg::AgendaEvent::KIND_REMINDER => AgendaKind::Reminder,
-            _ => return None,
-        };
-        let priority = match self.priority {
-            1 => Priority::Low,
-            2 => Priority::Moderate,
-            3 => Priority::High,
-            _ => return None,
-        };
-        Some(AgendaEvent { kind, priority })
+        agenda_event(self.kind, self.priority)
     }
+}
+
+/// The model's event for the message constants `kind` and `priority`
+/// (`AgendaEvent.KIND_*`, `PRIORITY_*`); `None` outside them.
+pub fn agenda_event(kind: u8, priority: u8) -> Option<AgendaEvent> {
+    let kind = match kind {
+        msg::AgendaEvent::KIND_ACTIVITY => AgendaKind::Activity,
+        msg::AgendaEvent::KIND_REMINDER => AgendaKind::Reminder,
+        _ => return None,
+    };
+    let priority = match priority {
+        msg::AgendaEvent::PRIORITY_LOW => Priority::Low,
+        msg::AgendaEvent::PRIORITY_MODERATE => Priority::Moderate,
+        msg::AgendaEvent::PRIORITY_HIGH => Priority::High,
+        _ => return None,
+    };
+    Some(AgendaEvent { kind, priority })
 }
 
 /// Everything the inputs hold between ticks.

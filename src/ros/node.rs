@@ -99,14 +99,7 @@ fn to_yaml(v: &ParameterValue) -> Option<serde_yaml::Value> {
 /// `cfg` with one parameter changed, validated.
 fn with_param(cfg: &NodeConfig, name: &str, value: &ParameterValue) -> Result<NodeConfig, String> {
     let v = to_yaml(value).ok_or_else(|| format!("{name}: unsupported value type"))?;
-    let text = serde_yaml::to_string(&v).map_err(|e| e.to_string())?;
-    let mut overrides: Vec<(String, String)> = cfg
-        .flat()
-        .into_iter()
-        .map(|(n, v)| (n, serde_yaml::to_string(&v).unwrap_or_default()))
-        .collect();
-    overrides.push((name.to_string(), text));
-    NodeConfig::load(&[], &overrides, "").map_err(|e| e.to_string())
+    cfg.with_param(name, v).map_err(|e| e.to_string())
 }
 
 /// What the command line asks of the node.

@@ -126,6 +126,18 @@ impl NodeConfig {
             })?;
             set_dotted(&mut tree, name, v);
         }
+        Self::from_tree(tree)
+    }
+
+    /// This configuration with one parameter (dotted name) changed, checked
+    /// as a file would be.
+    pub fn with_param(&self, name: &str, value: Value) -> Result<NodeConfig, ParamsError> {
+        let mut tree = serde_yaml::to_value(self).expect("plain data");
+        set_dotted(&mut tree, name, value);
+        Self::from_tree(tree)
+    }
+
+    fn from_tree(tree: Value) -> Result<NodeConfig, ParamsError> {
         check_names_and_types(&tree)?;
         let cfg: NodeConfig = serde_yaml::from_value(tree).map_err(|e| ParamsError::Value {
             name: "(file)".into(),

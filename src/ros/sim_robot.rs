@@ -11,7 +11,7 @@ use super::node::{
     sensor_qos, subscribe,
 };
 use super::params::NodeConfig;
-use crate::model::{Action, AgendaEvent, AgendaKind, Model, Priority, State};
+use crate::model::{Action, AgendaKind, Model, State};
 use crate::world::{SimConfig, SimWorld, World};
 use anyhow::Result;
 use futures::StreamExt;
@@ -20,21 +20,11 @@ use std::time::Duration;
 
 /// The model state a `DecisionState` describes.
 fn state_of(s: &msg::DecisionState) -> State {
-    let kind = match s.agenda_kind {
-        1 => Some(AgendaKind::Activity),
-        2 => Some(AgendaKind::Reminder),
-        _ => None,
-    };
-    let priority = match s.agenda_priority {
-        1 => Priority::Low,
-        2 => Priority::Moderate,
-        _ => Priority::High,
-    };
     State {
         values: s.processes,
         light: s.light,
         user: s.user,
-        agenda: kind.map(|kind| AgendaEvent { kind, priority }),
+        agenda: crate::decision::inputs::agenda_event(s.agenda_kind, s.agenda_priority),
     }
 }
 
