@@ -16,7 +16,7 @@ use std::sync::atomic::AtomicBool;
 /// over 250k steps, learning from 10k, gamma 0.99, MLP 120-84, squared TD
 /// error (with Huber, these settings diverge: docs/decisions/0006-td-loss.md).
 fn cleanrl(algo: Algo) -> ValueHyper {
-    let mut h = algo.preset();
+    let mut h = algo.preset().into_value().unwrap();
     h.loss = Loss::Mse;
     h.learning_rate = 2.5e-4;
     h.adam_eps = 1e-8;
@@ -126,7 +126,7 @@ fn rainbow_reaches_tianshou_on_cartpole() {
     // Tianshou's test_rainbow: 51 atoms on [-10, 10], noisy sigma 0.1,
     // 3-step returns, lr 1e-3, 4 x 128, PER alpha 0.6 and beta 0.4 -> 1,
     // epsilon 0.1 for training; the target is a test mean of 195.
-    let mut h = Algo::Rainbow.preset();
+    let mut h = Algo::Rainbow.preset().into_value().unwrap();
     h.learning_rate = 1e-3;
     h.hidden = vec![128; 4];
     h.distributional = Some(Distributional {

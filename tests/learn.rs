@@ -1,9 +1,11 @@
-//! Fast learning tests with known answers: every value-based algorithm on a
-//! small corridor whose optimal policy and values are known exactly.
+//! Fast learning tests with known answers: every algorithm on a small
+//! corridor whose optimal policy and values are known exactly.
 
 use mini_decision::learn::algo::Algo;
-use mini_decision::learn::hyper::{Loss, ValueHyper};
+use mini_decision::learn::hyper::{Hyper, Loss, ValueHyper};
 use mini_decision::learn::offpolicy::{Budget, train_value};
+use mini_decision::learn::ppo::train_ppo;
+use mini_decision::learn::sac::train_sac;
 use mini_decision::learn::schedule::Linear;
 use mini_decision::learn::task::{Task, TaskStep};
 use std::sync::atomic::AtomicBool;
@@ -66,7 +68,7 @@ impl Task for Corridor {
 
 /// The preset, scaled down to the corridor.
 fn small(algo: Algo) -> ValueHyper {
-    let mut h = algo.preset();
+    let mut h = algo.preset().into_value().unwrap();
     h.gamma = 0.9;
     h.hidden = vec![32, 32];
     h.memory = 5000;
@@ -175,4 +177,62 @@ fn same_seed_same_learning() {
         learner.q_values(&[1.0, 0.0, 0.0, 0.0])
     };
     assert_eq!(run(), run());
+}
+
+/// Softmax probability of `right` at each position, from a policy's logits.
+fn p_right(logits: impl Fn(&[f32]) -> Vec<f32>) -> Vec<f32> {
+    (0..LEN - 1)
+        .map(|s| {
+            let mut obs = vec![0.0; LEN];
+            obs[s] = 1.0;
+            let l = logits(&obs);
+            1.0 / (1.0 + (l[0] - l[1]).exp())
+        })
+        .collect()
+}
+
+fn corridor_budget(steps: u64) -> Budget {
+    Budget {
+        episodes: None,
+        env_steps: Some(steps),
+    }
+}
+
+#[test]
+fn ppo_learns_the_corridor() {
+    let Hyper::Ppo(mut hp) = Algo::Ppo.preset() else {
+        unreachable!()
+    };
+    hp.gamma = 0.9;
+    hp.hidden = vec![32];
+    hp.rollout_steps = 128;
+    let mut task = Corridor { pos: 0, steps: 0 };
+    let stop = AtomicBool::new(false);
+    let learner = train_ppo(&mut task, &hp, 1, corridor_budget(6000), &stop, |_| {});
+    let p = p_right(|o| learner.logits(o));
+    assert!(p.iter().all(|&p| p > 0.9), "PPO: P(right) = {p:?}");
+}
+
+#[test]
+fn sac_learns_the_corridor() {
+    let Hyper::Sac(mut hp) = Algo::Sac.preset() else {
+        unreachable!()
+    };
+    hp.gamma = 0.9;
+    hp.hidden = vec![32, 32];
+    hp.memory = 5000;
+    hp.batch_size = 32;
+    hp.learning_starts = 200;
+    hp.critic_learning_rate = 1e-3;
+    // A low entropy target: two actions, and one of them is right.
+    hp.target_entropy_fraction = 0.2;
+    let mut task = Corridor { pos: 0, steps: 0 };
+    let stop = AtomicBool::new(false);
+    let learner = train_sac(&mut task, &hp, 1, corridor_budget(4000), &stop, |_| {});
+    let p = p_right(|o| learner.logits(o));
+    assert!(
+        p.iter().all(|&p| p > 0.8),
+        "SAC: P(right) = {p:?}, alpha {}",
+        learner.alpha()
+    );
 }

@@ -12,7 +12,7 @@ use rand::{RngExt, SeedableRng};
 use tract_onnx::pb;
 
 fn learner(algo: Algo) -> ValueLearner {
-    ValueLearner::new(&algo.preset(), OBS_SIZE, 10, 3)
+    ValueLearner::new(&algo.preset().into_value().unwrap(), OBS_SIZE, 10, 3)
 }
 
 fn graph(l: &ValueLearner) -> PolicyGraph {
@@ -60,7 +60,7 @@ fn states() -> Vec<[f32; OBS_SIZE]> {
 
 #[test]
 fn tract_matches_the_trainer_for_every_head() {
-    for algo in Algo::ALL {
+    for algo in Algo::VALUE {
         let l = learner(algo);
         let policy = OnnxPolicy::from_bytes(&export(&l), algo.name()).unwrap();
         let mut worst = 0.0f32;

@@ -29,7 +29,8 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
-/// The preset with learning starting after 64 steps, so short runs update.
+/// The preset with learning starting after 64 steps (PPO: rollouts of 64
+/// steps), so short runs update.
 fn quick_hyper(algo: Algo, dir: &Path) -> PathBuf {
     let text = algo
         .preset_yaml()
@@ -37,6 +38,7 @@ fn quick_hyper(algo: Algo, dir: &Path) -> PathBuf {
         .map(|l| match l.split(':').next() {
             Some("learning_starts") => "learning_starts: 64".to_string(),
             Some("batch_size") => "batch_size: 32".to_string(),
+            Some("rollout_steps") => "rollout_steps: 64".to_string(),
             _ => l.to_string(),
         })
         .collect::<Vec<_>>()
@@ -96,7 +98,8 @@ fn every_algorithm_trains_exports_and_reloads() {
         );
         let hyper = std::fs::read_to_string(out.join("hyperparameters.yaml")).unwrap();
         assert!(
-            hyper.contains("algorithm: ") && hyper.contains("learning_starts: 64"),
+            hyper.contains("algorithm: ")
+                && (hyper.contains("learning_starts: 64") || hyper.contains("rollout_steps: 64")),
             "{hyper}"
         );
 
@@ -126,22 +129,22 @@ fn every_algorithm_trains_exports_and_reloads() {
 #[test]
 fn same_seed_same_run() {
     let dir = scratch("determinism");
-    let (a, b) = (dir.join("a"), dir.join("b"));
-    train(Algo::Rainbow, &dir, &a);
-    train(Algo::Rainbow, &dir, &b);
-    // Everything but the wall-clock column.
-    let strip = |p: &Path| -> Vec<String> {
-        std::fs::read_to_string(p.join("metrics.csv"))
-            .unwrap()
-            .lines()
-            .map(|l| l.rsplit_once(',').unwrap().0.to_string())
-            .collect()
-    };
-    assert_eq!(strip(&a), strip(&b));
-    assert_eq!(
-        std::fs::read(a.join("policy.onnx")).unwrap(),
-        std::fs::read(b.join("policy.onnx")).unwrap()
-    );
+    for algo in [Algo::Rainbow, Algo::Ppo, Algo::Sac] {
+        let (a, b) = (dir.join(format!("{algo}-a")), dir.join(format!("{algo}-b")));
+        train(algo, &dir, &a);
+        train(algo, &dir, &b);
+        // Everything but the wall-clock column.
+        let strip = |p: &Path| -> Vec<String> {
+            std::fs::read_to_string(p.join("metrics.csv"))
+                .unwrap()
+                .lines()
+                .map(|l| l.rsplit_once(',').unwrap().0.to_string())
+                .collect()
+        };
+        assert_eq!(strip(&a), strip(&b), "{algo}");
+        let bytes = |p: &Path| std::fs::read(p.join("policy.onnx")).unwrap();
+        assert_eq!(bytes(&a), bytes(&b), "{algo}: the same weights");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

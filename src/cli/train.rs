@@ -6,7 +6,6 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use mini_decision::env::DEFAULT_MAX_STEPS;
 use mini_decision::learn::algo::Algo;
-use mini_decision::learn::hyper::ValueHyper;
 use mini_decision::learn::run::{RunSpec, train_run};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -14,7 +13,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 #[derive(Args)]
 pub struct TrainArgs {
-    /// dqn, ddqn, dueldqn, duelddqn, c51 or rainbow.
+    /// dqn, ddqn, dueldqn, duelddqn, sac, ppo, c51 or rainbow.
     #[arg(long, value_parser = parse_algo)]
     algo: Algo,
     #[arg(long, default_value_t = 100)]
@@ -56,7 +55,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let model = args.model.load()?;
     let sim = args.world.load(&model)?;
     let hyper = match &args.hyper {
-        Some(path) => ValueHyper::from_file(path)?,
+        Some(path) => args.algo.hyper_from_file(path)?,
         None => args.algo.preset(),
     };
     single_threaded();

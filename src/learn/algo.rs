@@ -1,7 +1,9 @@
 //! The algorithms by name, with their presets.
 
-use super::hyper::ValueHyper;
+use super::hyper::{Hyper, PpoHyper, SacHyper, ValueHyper};
+use crate::model::config::{ConfigError, read_file};
 use std::fmt;
+use std::path::Path;
 use std::str::FromStr;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -10,12 +12,27 @@ pub enum Algo {
     Ddqn,
     DuelDqn,
     DuelDdqn,
+    Sac,
+    Ppo,
     C51,
     Rainbow,
 }
 
 impl Algo {
-    pub const ALL: [Algo; 6] = [
+    /// In Table 5's order.
+    pub const ALL: [Algo; 8] = [
+        Algo::Dqn,
+        Algo::Ddqn,
+        Algo::DuelDqn,
+        Algo::DuelDdqn,
+        Algo::Sac,
+        Algo::Ppo,
+        Algo::C51,
+        Algo::Rainbow,
+    ];
+
+    /// The value-based ones, which share one learner.
+    pub const VALUE: [Algo; 6] = [
         Algo::Dqn,
         Algo::Ddqn,
         Algo::DuelDqn,
@@ -30,6 +47,8 @@ impl Algo {
             Algo::Ddqn => "ddqn",
             Algo::DuelDqn => "dueldqn",
             Algo::DuelDdqn => "duelddqn",
+            Algo::Sac => "sac",
+            Algo::Ppo => "ppo",
             Algo::C51 => "c51",
             Algo::Rainbow => "rainbow",
         }
@@ -42,17 +61,32 @@ impl Algo {
             Algo::Ddqn => include_str!("../../config/algorithms/ddqn.yaml"),
             Algo::DuelDqn => include_str!("../../config/algorithms/dueldqn.yaml"),
             Algo::DuelDdqn => include_str!("../../config/algorithms/duelddqn.yaml"),
+            Algo::Sac => include_str!("../../config/algorithms/sac.yaml"),
+            Algo::Ppo => include_str!("../../config/algorithms/ppo.yaml"),
             Algo::C51 => include_str!("../../config/algorithms/c51.yaml"),
             Algo::Rainbow => include_str!("../../config/algorithms/rainbow.yaml"),
         }
     }
 
-    pub fn preset(self) -> ValueHyper {
-        ValueHyper::from_yaml(
+    pub fn preset(self) -> Hyper {
+        self.hyper_from_yaml(
             self.preset_yaml(),
             &format!("config/algorithms/{}.yaml", self.name()),
         )
         .expect("shipped presets are valid")
+    }
+
+    /// Hyperparameters of this algorithm's family from YAML text.
+    pub fn hyper_from_yaml(self, text: &str, origin: &str) -> Result<Hyper, ConfigError> {
+        Ok(match self {
+            Algo::Ppo => Hyper::Ppo(PpoHyper::from_yaml(text, origin)?),
+            Algo::Sac => Hyper::Sac(SacHyper::from_yaml(text, origin)?),
+            _ => Hyper::Value(ValueHyper::from_yaml(text, origin)?),
+        })
+    }
+
+    pub fn hyper_from_file(self, path: &Path) -> Result<Hyper, ConfigError> {
+        self.hyper_from_yaml(&read_file(path)?, &path.display().to_string())
     }
 }
 

@@ -98,12 +98,7 @@ impl ValueHyper {
         c.range("gamma", self.gamma, 0.0, 1.0);
         c.range("target_update", self.target_update, 1e-6, 1e9);
         c.range("max_grad_norm", f64::from(self.max_grad_norm), 1e-6, 1e9);
-        if self.hidden.is_empty() || self.hidden.contains(&0) {
-            c.fail(
-                "hidden",
-                "needs at least one layer, each with at least one unit".into(),
-            );
-        }
+        check_hidden(&mut c, &self.hidden);
         if self.batch_size == 0 || self.memory < self.batch_size {
             c.fail(
                 "memory",
@@ -129,5 +124,180 @@ impl ValueHyper {
             c.range("prioritized.eps", p.eps, 1e-12, 1.0);
         }
         c.first_failure.map_or(Ok(()), Err)
+    }
+}
+
+/// PPO (Schulman et al. 2017): actor and critic MLPs, each with its own
+/// Adam (Table 5 gives two learning rates).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PpoHyper {
+    /// The actor's Adam rate.
+    pub learning_rate: f64,
+    pub critic_learning_rate: f64,
+    pub adam_eps: f64,
+    pub gamma: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub article_gamma: Option<f64>,
+    /// Generalised advantage estimation's lambda.
+    pub gae_lambda: f64,
+    /// Hidden layers of both the actor and the critic.
+    pub hidden: Vec<usize>,
+    /// Environment steps collected with the current policy per update.
+    pub rollout_steps: usize,
+    /// Passes over each rollout.
+    pub epochs: usize,
+    pub minibatch_size: usize,
+    /// The surrogate's clip range epsilon.
+    pub clip: f64,
+    /// Weight of the entropy bonus in the actor's loss.
+    pub entropy_coef: f64,
+    /// Normalise advantages within each minibatch (CleanRL's default).
+    pub normalize_advantages: bool,
+    pub max_grad_norm: f32,
+}
+
+impl PpoHyper {
+    fn validate(&self) -> Result<(), (String, String)> {
+        let mut c = crate::model::config::Checks::default();
+        c.range("learning_rate", self.learning_rate, 1e-9, 10.0);
+        c.range(
+            "critic_learning_rate",
+            self.critic_learning_rate,
+            1e-9,
+            10.0,
+        );
+        c.range("adam_eps", self.adam_eps, 1e-12, 1.0);
+        c.range("gamma", self.gamma, 0.0, 1.0);
+        c.range("gae_lambda", self.gae_lambda, 0.0, 1.0);
+        c.range("clip", self.clip, 1e-6, 10.0);
+        c.range("entropy_coef", self.entropy_coef, 0.0, 10.0);
+        c.range("max_grad_norm", f64::from(self.max_grad_norm), 1e-6, 1e9);
+        check_hidden(&mut c, &self.hidden);
+        if self.rollout_steps == 0 || self.epochs == 0 {
+            c.fail(
+                "rollout_steps",
+                "rollout_steps and epochs must be at least 1".into(),
+            );
+        }
+        if self.minibatch_size == 0 || self.minibatch_size > self.rollout_steps {
+            c.fail(
+                "minibatch_size",
+                format!("must be in [1, rollout_steps = {}]", self.rollout_steps),
+            );
+        }
+        c.first_failure.map_or(Ok(()), Err)
+    }
+}
+
+/// Discrete Soft Actor-Critic (Christodoulou 2019): a softmax actor, twin
+/// critics with Polyak-averaged targets, a learned temperature.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SacHyper {
+    /// The actor's Adam rate.
+    pub learning_rate: f64,
+    pub critic_learning_rate: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub article_critic_learning_rate: Option<f64>,
+    /// The temperature's Adam rate (on log alpha).
+    pub alpha_learning_rate: f64,
+    /// Temperature at the start.
+    pub initial_alpha: f64,
+    /// The entropy the temperature steers to, as a fraction of the largest,
+    /// log |A|. Positive: a discrete policy's entropy is never negative.
+    pub target_entropy_fraction: f64,
+    pub adam_eps: f64,
+    pub gamma: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub article_gamma: Option<f64>,
+    /// Hidden layers of the actor and of each critic.
+    pub hidden: Vec<usize>,
+    pub memory: usize,
+    pub batch_size: usize,
+    /// Polyak factor of the target critics, after every update.
+    pub tau: f64,
+    /// Table 5's target update, kept for the record (see the preset).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub article_target_update: Option<f64>,
+    /// Uniformly random actions before the first update.
+    pub learning_starts: u64,
+    pub train_every: u64,
+    pub max_grad_norm: f32,
+}
+
+impl SacHyper {
+    fn validate(&self) -> Result<(), (String, String)> {
+        let mut c = crate::model::config::Checks::default();
+        c.range("learning_rate", self.learning_rate, 1e-9, 10.0);
+        c.range(
+            "critic_learning_rate",
+            self.critic_learning_rate,
+            1e-9,
+            10.0,
+        );
+        c.range("alpha_learning_rate", self.alpha_learning_rate, 1e-9, 10.0);
+        c.range("initial_alpha", self.initial_alpha, 1e-9, 1e3);
+        c.range(
+            "target_entropy_fraction",
+            self.target_entropy_fraction,
+            1e-6,
+            1.0,
+        );
+        c.range("adam_eps", self.adam_eps, 1e-12, 1.0);
+        c.range("gamma", self.gamma, 0.0, 1.0);
+        c.range("tau", self.tau, 1e-6, 1.0);
+        c.range("max_grad_norm", f64::from(self.max_grad_norm), 1e-6, 1e9);
+        check_hidden(&mut c, &self.hidden);
+        if self.batch_size == 0 || self.memory < self.batch_size {
+            c.fail(
+                "memory",
+                "must hold at least one batch (batch_size >= 1)".into(),
+            );
+        }
+        if self.train_every == 0 {
+            c.fail("train_every", "must be at least 1".into());
+        }
+        c.first_failure.map_or(Ok(()), Err)
+    }
+}
+
+fn check_hidden(c: &mut crate::model::config::Checks, hidden: &[usize]) {
+    if hidden.is_empty() || hidden.contains(&0) {
+        c.fail(
+            "hidden",
+            "needs at least one layer, each with at least one unit".into(),
+        );
+    }
+}
+
+/// The hyperparameters of any of the eight algorithms.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum Hyper {
+    Value(ValueHyper),
+    Ppo(PpoHyper),
+    Sac(SacHyper),
+}
+
+impl PpoHyper {
+    pub fn from_yaml(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        parse_validated(text, origin, Self::validate)
+    }
+}
+
+impl SacHyper {
+    pub fn from_yaml(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        parse_validated(text, origin, Self::validate)
+    }
+}
+
+impl Hyper {
+    /// The value-based hyperparameters, for the DQN family.
+    pub fn into_value(self) -> Option<ValueHyper> {
+        match self {
+            Hyper::Value(h) => Some(h),
+            _ => None,
+        }
     }
 }

@@ -278,6 +278,19 @@ pub fn tensor2(data: &[f32], rows: usize, cols: usize, dev: &Device) -> Tensor<2
     Tensor::from_data(TensorData::new(data.to_vec(), [rows, cols]), dev)
 }
 
+/// An index drawn with probabilities `p` (the last takes any rounding
+/// leftover).
+pub fn sample_index(p: &[f32], rng: &mut ChaCha8Rng) -> usize {
+    let u: f32 = rng.random();
+    let mut cum = 0.0;
+    p.iter()
+        .position(|&pi| {
+            cum += pi;
+            u < cum
+        })
+        .unwrap_or(p.len() - 1)
+}
+
 pub fn to_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
     t.into_data().try_to_vec::<f32>().expect("f32 tensor")
 }

@@ -1,10 +1,10 @@
-//! The off-policy training loop shared by the value-based learners:
-//! act, store n-step transitions, replay, update.
+//! The off-policy training loop shared by the value-based learners and
+//! SAC: act, store n-step transitions, replay, update.
 
-use super::hyper::ValueHyper;
+use super::hyper::{Prioritized, ValueHyper};
 use super::replay::{Batch, NStep, Replay, Sampling, StepEnd};
 use super::task::Task;
-use super::value::ValueLearner;
+use super::value::{UpdateStats, ValueLearner};
 use crate::env::EpisodeSummary;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -41,17 +41,148 @@ pub struct EpisodeRecord {
     pub loss: f32,
 }
 
-/// Trains until the budget is spent or `stop` is raised (then the episode
-/// under way is dropped and what was learnt so far is returned).
+/// Counts a run's steps and episodes, and makes each finished episode's
+/// record; shared by the off-policy loop and PPO's.
+pub struct Progress {
+    start: Instant,
+    env_steps: u64,
+    episodes: u32,
+    reward: f64,
+    steps: u32,
+    loss_sum: f32,
+    losses: u32,
+}
+
+impl Progress {
+    pub fn start() -> Self {
+        Progress {
+            start: Instant::now(),
+            env_steps: 0,
+            episodes: 0,
+            reward: 0.0,
+            steps: 0,
+            loss_sum: 0.0,
+            losses: 0,
+        }
+    }
+
+    pub fn env_steps(&self) -> u64 {
+        self.env_steps
+    }
+
+    pub fn spent(&self, budget: Budget) -> bool {
+        budget.spent(self.episodes, self.env_steps)
+    }
+
+    pub fn step(&mut self, reward: f64) {
+        self.env_steps += 1;
+        self.steps += 1;
+        self.reward += reward;
+    }
+
+    pub fn loss(&mut self, loss: f32) {
+        self.loss_sum += loss;
+        self.losses += 1;
+    }
+
+    /// The record of the episode that just ended; the counters restart.
+    pub fn end_episode(&mut self, metrics: Option<EpisodeSummary>) -> EpisodeRecord {
+        self.episodes += 1;
+        let record = EpisodeRecord {
+            episode: self.episodes,
+            reward: self.reward,
+            steps: self.steps,
+            env_steps: self.env_steps,
+            wall_s: self.start.elapsed().as_secs_f64(),
+            metrics,
+            loss: if self.losses > 0 {
+                self.loss_sum / self.losses as f32
+            } else {
+                0.0
+            },
+        };
+        (self.reward, self.steps, self.loss_sum, self.losses) = (0.0, 0, 0.0, 0);
+        record
+    }
+}
+
+/// The replay side of an off-policy run, in one place.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReplayLoop {
+    pub memory: usize,
+    pub batch_size: usize,
+    pub n_step: usize,
+    pub gamma: f64,
+    pub learning_starts: u64,
+    pub train_every: u64,
+    pub prioritized: Option<Prioritized>,
+}
+
+impl ValueHyper {
+    pub fn replay_loop(&self) -> ReplayLoop {
+        ReplayLoop {
+            memory: self.memory,
+            batch_size: self.batch_size,
+            n_step: self.n_step,
+            gamma: self.gamma,
+            learning_starts: self.learning_starts,
+            train_every: self.train_every,
+            prioritized: self.prioritized.clone(),
+        }
+    }
+}
+
+/// A learner that acts, then learns from replayed transitions.
+pub trait OffPolicy {
+    /// The behaviour policy's action, `env_steps` into training.
+    fn explore(&mut self, obs: &[f32], env_steps: u64) -> usize;
+    fn learn(&mut self, batch: &Batch) -> UpdateStats;
+}
+
+impl OffPolicy for ValueLearner {
+    fn explore(&mut self, obs: &[f32], env_steps: u64) -> usize {
+        let epsilon = self.hyper().epsilon.at(env_steps);
+        self.act(obs, epsilon)
+    }
+
+    fn learn(&mut self, batch: &Batch) -> UpdateStats {
+        self.update(batch)
+    }
+}
+
+/// Trains a value-based learner (the DQN family, C51, Rainbow).
 pub fn train_value(
     task: &mut dyn Task,
     hp: &ValueHyper,
     seed: u64,
     budget: Budget,
     stop: &AtomicBool,
-    mut on_episode: impl FnMut(&EpisodeRecord),
+    on_episode: impl FnMut(&EpisodeRecord),
 ) -> ValueLearner {
-    let start = Instant::now();
+    let mut learner = ValueLearner::new(hp, task.obs_dim(), task.n_actions(), seed);
+    train_off_policy(
+        task,
+        &hp.replay_loop(),
+        &mut learner,
+        seed,
+        budget,
+        stop,
+        on_episode,
+    );
+    learner
+}
+
+/// Trains until the budget is spent or `stop` is raised (then the episode
+/// under way is dropped and what was learnt so far stays in `learner`).
+pub fn train_off_policy(
+    task: &mut dyn Task,
+    lp: &ReplayLoop,
+    learner: &mut dyn OffPolicy,
+    seed: u64,
+    budget: Budget,
+    stop: &AtomicBool,
+    mut on_episode: impl FnMut(&EpisodeRecord),
+) {
     let (shift, scale) = task.normalisation();
     let normalise = |obs: &[f32]| -> Vec<f32> {
         obs.iter()
@@ -60,54 +191,48 @@ pub fn train_value(
             .map(|((x, s), k)| (x - s) * k)
             .collect()
     };
-    let dim = task.obs_dim();
-    let mut learner = ValueLearner::new(hp, dim, task.n_actions(), seed);
-    let sampling = match &hp.prioritized {
+    let sampling = match &lp.prioritized {
         Some(p) => Sampling::Prioritized {
             alpha: p.alpha,
             eps: p.eps,
         },
         None => Sampling::Uniform,
     };
-    let mut replay = Replay::new(hp.memory, dim, sampling);
+    let mut replay = Replay::new(lp.memory, task.obs_dim(), sampling);
     let mut replay_rng = ChaCha8Rng::seed_from_u64(seed);
     replay_rng.set_stream(3);
-    let mut nstep = NStep::new(hp.n_step, hp.gamma as f32);
+    let mut nstep = NStep::new(lp.n_step, lp.gamma as f32);
     let mut completed = Vec::new();
     let mut batch = Batch::default();
-    let mut env_steps = 0u64;
-    let mut episodes = 0u32;
+    let mut progress = Progress::start();
 
     // Training episodes draw from their own world stream, apart from the
     // evaluation seeds (`sim --seed`), which restart the stream per episode.
     let mut obs = normalise(&task.reset(Some(seed ^ 0x7472_6169_6e69_6e67)));
-    while !budget.spent(episodes, env_steps) && !stop.load(Ordering::Relaxed) {
-        let (mut reward, mut steps, mut loss_sum, mut losses) = (0.0, 0u32, 0.0f32, 0u32);
+    while !progress.spent(budget) && !stop.load(Ordering::Relaxed) {
         let metrics = loop {
-            let action = learner.act(&obs, hp.epsilon.at(env_steps));
+            let action = learner.explore(&obs, progress.env_steps());
             let s = task.step(action);
             let next = normalise(&s.obs);
-            env_steps += 1;
-            steps += 1;
-            reward += s.reward;
+            progress.step(s.reward);
+            let env_steps = progress.env_steps();
             let end = StepEnd::of(s.terminated, s.truncated);
             nstep.push(&obs, action, s.reward as f32, &next, end, &mut completed);
             for t in completed.drain(..) {
                 replay.push(&t);
             }
-            if env_steps >= hp.learning_starts
-                && env_steps % hp.train_every == 0
-                && replay.len() >= hp.batch_size
+            if env_steps >= lp.learning_starts
+                && env_steps % lp.train_every == 0
+                && replay.len() >= lp.batch_size
             {
-                let beta = hp
+                let beta = lp
                     .prioritized
                     .as_ref()
                     .map_or(1.0, |p| p.beta.at(env_steps));
-                replay.sample(hp.batch_size, beta, &mut replay_rng, &mut batch);
-                let stats = learner.update(&batch);
+                replay.sample(lp.batch_size, beta, &mut replay_rng, &mut batch);
+                let stats = learner.learn(&batch);
                 replay.update_priorities(&batch.indices, &stats.errors);
-                loss_sum += stats.loss;
-                losses += 1;
+                progress.loss(stats.loss);
             }
             obs = next;
             if s.terminated || s.truncated || stop.load(Ordering::Relaxed) {
@@ -115,21 +240,7 @@ pub fn train_value(
             }
         };
         let Some(metrics) = metrics else { break };
-        episodes += 1;
-        on_episode(&EpisodeRecord {
-            episode: episodes,
-            reward,
-            steps,
-            env_steps,
-            wall_s: start.elapsed().as_secs_f64(),
-            metrics,
-            loss: if losses > 0 {
-                loss_sum / losses as f32
-            } else {
-                0.0
-            },
-        });
+        on_episode(&progress.end_episode(metrics));
         obs = normalise(&task.reset(None));
     }
-    learner
 }

@@ -3,8 +3,10 @@
 //! A sweep is many such directories, so any job scheduler can run them.
 
 use super::algo::Algo;
-use super::hyper::ValueHyper;
+use super::hyper::Hyper;
 use super::offpolicy::{Budget, EpisodeRecord, train_value};
+use super::ppo::train_ppo;
+use super::sac::train_sac;
 use super::task::{MINI_SCALE, MiniTask, Task};
 use crate::env::{Env, EnvOptions};
 use crate::model::{Model, OBS_SIZE};
@@ -24,7 +26,7 @@ pub const METRICS_HEADER: &str =
 #[derive(Clone, Debug)]
 pub struct RunSpec {
     pub algo: Algo,
-    pub hyper: ValueHyper,
+    pub hyper: Hyper,
     pub episodes: u32,
     pub max_steps: u32,
     pub seed: u64,
@@ -39,7 +41,7 @@ struct Effective<'a> {
     episodes: u32,
     max_steps: u32,
     model_config_sha256: &'a str,
-    hyperparameters: &'a ValueHyper,
+    hyperparameters: &'a Hyper,
 }
 
 /// `summary.json`.
@@ -137,25 +139,38 @@ pub fn train_run(
     };
     let mut records: Vec<EpisodeRecord> = Vec::new();
     let mut io_error = None;
-    let learner = train_value(&mut task, &spec.hyper, spec.seed, budget, stop, |r| {
+    let record = |r: &EpisodeRecord| {
         let res = writeln!(csv, "{}", csv_row(r)).and_then(|_| csv.flush());
         if let Err(e) = res {
             io_error.get_or_insert(e);
         }
         records.push(*r);
         on_episode(r);
-    });
+    };
+    let (shift, scale) = task.normalisation();
+    debug_assert_eq!(scale.as_slice(), MINI_SCALE.as_slice());
+    let (seed, task) = (spec.seed, &mut task);
+    // Value nets export their expected action values; PPO's and SAC's
+    // actors their logits, whose argmax is the policy's mode.
+    let (graph, updates) = match &spec.hyper {
+        Hyper::Value(hp) => {
+            let l = train_value(task, hp, seed, budget, stop, record);
+            let support = l.support().map(|s| s.atoms.as_slice());
+            (l.network().to_graph(&shift, &scale, support), l.updates())
+        }
+        Hyper::Ppo(hp) => {
+            let l = train_ppo(task, hp, seed, budget, stop, record);
+            (l.network().to_graph(&shift, &scale, None), l.updates())
+        }
+        Hyper::Sac(hp) => {
+            let l = train_sac(task, hp, seed, budget, stop, record);
+            (l.network().to_graph(&shift, &scale, None), l.updates())
+        }
+    };
     if let Some(e) = io_error {
         return Err(e).with_context(|| format!("writing {}", csv_path.display()));
     }
 
-    let (shift, scale) = task.normalisation();
-    debug_assert_eq!(scale.as_slice(), MINI_SCALE.as_slice());
-    let graph = learner.network().to_graph(
-        &shift,
-        &scale,
-        learner.support().map(|s| s.atoms.as_slice()),
-    );
     let episodes = records.len() as u32;
     let env_steps = records.last().map_or(0, |r| r.env_steps);
     let metadata = [
@@ -192,7 +207,7 @@ pub fn train_run(
         episodes_requested: spec.episodes,
         episodes,
         env_steps,
-        updates: learner.updates(),
+        updates,
         wall_s: records.last().map_or(0.0, |r| r.wall_s),
         interrupted: episodes < spec.episodes,
         model_config_sha256: model.config_sha256().into(),

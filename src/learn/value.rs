@@ -95,6 +95,10 @@ impl ValueLearner {
         self.updates
     }
 
+    pub fn hyper(&self) -> &ValueHyper {
+        &self.hp
+    }
+
     pub fn support(&self) -> Option<&Support> {
         self.support.as_ref()
     }
