@@ -4,8 +4,10 @@
 
 use mini_decision::learn::algo::Algo;
 use mini_decision::learn::cartpole::CartPole;
-use mini_decision::learn::hyper::{Distributional, Loss, Prioritized, ValueHyper};
+use mini_decision::learn::hyper::{Distributional, Hyper, Loss, Prioritized, ValueHyper};
 use mini_decision::learn::offpolicy::{Budget, train_value};
+use mini_decision::learn::ppo::train_ppo;
+use mini_decision::learn::sac::train_sac;
 use mini_decision::learn::schedule::Linear;
 use mini_decision::learn::task::Task;
 use mini_decision::policy::greedy;
@@ -38,27 +40,21 @@ fn cleanrl(algo: Algo) -> ValueHyper {
     h
 }
 
-/// Trains, then returns (mean of the last 20 training returns, mean greedy
-/// return over 20 evaluation episodes).
-fn train(hp: &ValueHyper, steps: u64, seed: u64) -> (f64, f64) {
-    let mut task = CartPole::default();
-    let stop = AtomicBool::new(false);
-    let mut returns = Vec::new();
-    let budget = Budget {
-        episodes: None,
-        env_steps: Some(steps),
-    };
-    let learner = train_value(&mut task, hp, seed, budget, &stop, |r| {
-        returns.push(r.reward)
-    });
+/// Mean of the last 20 training returns.
+fn tail_mean(returns: &[f64]) -> f64 {
     let tail = &returns[returns.len().saturating_sub(20)..];
-    let train_mean = tail.iter().sum::<f64>() / tail.len() as f64;
+    tail.iter().sum::<f64>() / tail.len() as f64
+}
+
+/// Mean return over 20 evaluation episodes of the greedy action of
+/// `values` (Q-values or logits).
+fn greedy_eval(values: impl Fn(&[f32]) -> Vec<f32>) -> f64 {
     let mut eval = CartPole::default();
     let mut total = 0.0;
     for ep in 0..20 {
         let mut obs = eval.reset(Some(10_000 + ep));
         loop {
-            let s = eval.step(greedy(&learner.q_values(&obs)));
+            let s = eval.step(greedy(&values(&obs)));
             total += s.reward;
             obs = s.obs;
             if s.terminated || s.truncated {
@@ -66,7 +62,30 @@ fn train(hp: &ValueHyper, steps: u64, seed: u64) -> (f64, f64) {
             }
         }
     }
-    (train_mean, total / 20.0)
+    total / 20.0
+}
+
+fn steps(n: u64) -> Budget {
+    Budget {
+        episodes: None,
+        env_steps: Some(n),
+    }
+}
+
+/// Trains, then returns (mean of the last 20 training returns, mean greedy
+/// return over 20 evaluation episodes).
+fn train(hp: &ValueHyper, steps_: u64, seed: u64) -> (f64, f64) {
+    let mut returns = Vec::new();
+    let stop = AtomicBool::new(false);
+    let learner = train_value(
+        &mut CartPole::default(),
+        hp,
+        seed,
+        steps(steps_),
+        &stop,
+        |r| returns.push(r.reward),
+    );
+    (tail_mean(&returns), greedy_eval(|o| learner.q_values(o)))
 }
 
 fn check(name: &str, (train, eval): (f64, f64), target: f64) {
@@ -156,4 +175,64 @@ fn rainbow_reaches_tianshou_on_cartpole() {
     h.learning_starts = 1_000;
     h.train_every = 1;
     check("rainbow", train(&h, 80_000, 1), 195.0);
+}
+
+#[test]
+#[ignore = "slow: trains for 500k steps"]
+fn ppo_reaches_cleanrl_on_cartpole() {
+    // CleanRL's ppo.py: 4 envs x 128 steps (one env x 512 here), 4 epochs of
+    // 4 minibatches, lr 2.5e-4, gamma 0.99, lambda 0.95, clip 0.2, entropy
+    // 0.01, gradient norm 0.5, 64 x 64; target 475 (ref 490.0 +- 6.1).
+    let Hyper::Ppo(mut h) = Algo::Ppo.preset() else {
+        unreachable!()
+    };
+    h.learning_rate = 2.5e-4;
+    h.critic_learning_rate = 2.5e-4;
+    h.hidden = vec![64, 64];
+    h.rollout_steps = 512;
+    h.minibatch_size = 128;
+    let mut returns = Vec::new();
+    let stop = AtomicBool::new(false);
+    let l = train_ppo(
+        &mut CartPole::default(),
+        &h,
+        1,
+        steps(500_000),
+        &stop,
+        |r| returns.push(r.reward),
+    );
+    check(
+        "ppo",
+        (tail_mean(&returns), greedy_eval(|o| l.logits(o))),
+        475.0,
+    );
+}
+
+#[test]
+#[ignore = "slow: trains for 50k steps"]
+fn sac_reaches_tianshou_on_cartpole() {
+    // Tianshou's test_discrete_sac: actor lr 1e-4, critic lr 1e-3, alpha lr
+    // 3e-4, gamma 0.95, tau 0.005, 64 x 64, buffer 20k, batch 64; the
+    // target is a test mean of 170 after 50k steps.
+    let Hyper::Sac(mut h) = Algo::Sac.preset() else {
+        unreachable!()
+    };
+    h.learning_rate = 1e-4;
+    h.critic_learning_rate = 1e-3;
+    h.alpha_learning_rate = 3e-4;
+    h.gamma = 0.95;
+    h.hidden = vec![64, 64];
+    h.memory = 20_000;
+    h.batch_size = 64;
+    h.target_entropy_fraction = 0.7;
+    let mut returns = Vec::new();
+    let stop = AtomicBool::new(false);
+    let l = train_sac(&mut CartPole::default(), &h, 1, steps(50_000), &stop, |r| {
+        returns.push(r.reward)
+    });
+    check(
+        "sac",
+        (tail_mean(&returns), greedy_eval(|o| l.logits(o))),
+        170.0,
+    );
 }

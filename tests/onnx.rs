@@ -2,6 +2,10 @@
 //! and every malformed file is refused with a clear reason.
 
 use mini_decision::learn::algo::Algo;
+use mini_decision::learn::hyper::Hyper;
+use mini_decision::learn::nets::QNet;
+use mini_decision::learn::ppo::PpoLearner;
+use mini_decision::learn::sac::SacLearner;
 use mini_decision::learn::task::MINI_SCALE;
 use mini_decision::learn::value::ValueLearner;
 use mini_decision::model::OBS_SIZE;
@@ -85,6 +89,37 @@ fn tract_matches_the_trainer_for_every_head() {
                     (a - b).abs() / a.abs().max(1.0) < 1e-5,
                     "{algo}: batch {a} vs single {b}"
                 );
+            }
+        }
+    }
+}
+
+#[test]
+fn tract_matches_the_actors_of_ppo_and_sac() {
+    let ppo = match Algo::Ppo.preset() {
+        Hyper::Ppo(h) => PpoLearner::new(&h, OBS_SIZE, 10, 4),
+        _ => unreachable!(),
+    };
+    let sac = match Algo::Sac.preset() {
+        Hyper::Sac(h) => SacLearner::new(&h, OBS_SIZE, 10, 4),
+        _ => unreachable!(),
+    };
+    let actors: [(&str, &QNet, &dyn Fn(&[f32]) -> Vec<f32>); 2] = [
+        ("ppo", ppo.network(), &|o| ppo.logits(o)),
+        ("sac", sac.network(), &|o| sac.logits(o)),
+    ];
+    for (name, net, logits) in actors {
+        let bytes = net.to_graph(&[0.0; OBS_SIZE], &MINI_SCALE, None).to_onnx(&[
+            ("algorithm", name.into()),
+            ("model_config_sha256", "x".into()),
+        ]);
+        let policy = OnnxPolicy::from_bytes(&bytes, name).unwrap();
+        for s in states() {
+            let normalised: Vec<f32> = s.iter().zip(MINI_SCALE).map(|(x, k)| x * k).collect();
+            let want = logits(&normalised);
+            let got = policy.action_values(&s).unwrap();
+            for (a, b) in want.iter().zip(got) {
+                assert!((a - b).abs() < 1e-5, "{name}: logit {a} vs {b}");
             }
         }
     }
