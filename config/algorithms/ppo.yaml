@@ -5,7 +5,12 @@
 learning_rate: 3.0e-4
 critic_learning_rate: 1.0e-3
 adam_eps: 1.0e-5
-gamma: 0.99
+# Table 5's 0.99 learns to survive more slowly in 100 episodes. Measured,
+# seed 0, `train --algo ppo` (last 10 training episodes): gamma 0.99
+# survived 2467 of 3000 steps on average, physiological 90.2; gamma 0.95
+# all 3000, physiological 95.4.
+gamma: 0.95
+article_gamma: 0.99
 gae_lambda: 0.95
 hidden: [64]
 # CleanRL's CartPole rollout is 4 envs x 128 steps; one env x 512 here.
