@@ -25,12 +25,20 @@
 //! }
 //! ```
 
+// Without the `full` feature only the light core is built (model, world,
+// env), for the Python package; the rest needs the heavy dependencies.
+#[cfg(feature = "full")]
 pub mod bag;
+#[cfg(feature = "full")]
 pub mod decision;
 pub mod env;
+#[cfg(feature = "full")]
 pub mod eval;
+#[cfg(feature = "full")]
 pub mod learn;
 pub mod model;
+#[cfg(feature = "full")]
 pub mod policy;
+#[cfg(feature = "full")]
 pub mod ros;
 pub mod world;
