@@ -110,6 +110,13 @@ impl Env {
         self.observation()
     }
 
+    /// [`Env::reset`] with this initial state, which later resets keep
+    /// (Gymnasium's `reset(options={"init": ...})`).
+    pub fn reset_with(&mut self, seed: Option<u64>, init: Init) -> Observation {
+        self.options.init = init;
+        self.reset(seed)
+    }
+
     pub fn step(&mut self, action: Action) -> Result<Step, EnvError> {
         if self.over {
             return Err(EnvError::EpisodeOver);

@@ -7,6 +7,7 @@
 use super::{Env, EnvError, EnvOptions, EpisodeSummary};
 use crate::model::{Action, Model, OBS_SIZE, Observation};
 use crate::world::SimConfig;
+use crate::world::sim::Init;
 use std::sync::Arc;
 
 /// The results of one vectorised step, reused between calls.
@@ -59,6 +60,15 @@ impl VecEnv {
             let obs = env.reset(seed.map(|s| s.wrapping_add(i as u64)));
             out.observations[i * OBS_SIZE..(i + 1) * OBS_SIZE].copy_from_slice(&obs);
         }
+    }
+
+    /// [`VecEnv::reset`] with this initial state, which the autoresets that
+    /// follow keep.
+    pub fn reset_with(&mut self, seed: Option<u64>, init: Init, out: &mut VecStep) {
+        for env in &mut self.envs {
+            env.options.init = init;
+        }
+        self.reset(seed, out);
     }
 
     /// Steps copy `i` with `actions[i]`. Fails before the first reset.
