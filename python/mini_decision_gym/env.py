@@ -109,6 +109,7 @@ class MiniSocialEnv(gym.Env):
         self.render_mode = render_mode
         self.config = _core.Config(model, sim)
         self._env = _core.Env(self.config, max_steps, init)
+        self._init = init
         self._seeded = False
         self.observation_space = observation_space()
         self.action_space = spaces.Discrete(len(ACTION_NAMES))
@@ -130,7 +131,7 @@ class MiniSocialEnv(gym.Env):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Starts an episode; ``options={"init": "random" | "ideal"}``."""
         super().reset(seed=seed)
-        init = _reset_init(options)
+        init = _reset_init(options) or self._init
         if seed is None and not self._seeded:
             seed = _first_seed(self.np_random)
         self._seeded = True

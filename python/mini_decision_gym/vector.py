@@ -48,7 +48,8 @@ class MiniSocialVectorEnv(VectorEnv):
 
     ``reset(seed=s)`` seeds copy ``i`` with ``s + i`` (so copy ``i`` follows a
     scalar environment reset with ``s + i``); ``options={"init": ...}``
-    applies to this reset and the autoresets after it.
+    applies to this reset and the autoresets after it (a reset without it
+    goes back to the constructor's ``init``).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
@@ -68,6 +69,7 @@ class MiniSocialVectorEnv(VectorEnv):
         self.config = _core.Config(model, sim)
         self._env = _core.VecEnv(self.config, num_envs, max_steps, init)
         self.num_envs = self._env.num_envs
+        self._init = init
         self._seeded = False
         self.single_observation_space = observation_space()
         self.single_action_space = spaces.Discrete(len(ACTION_NAMES))
@@ -91,7 +93,7 @@ class MiniSocialVectorEnv(VectorEnv):
                 f"seed must be None or one integer (copy i gets seed + i), got {type(seed).__name__}"
             )
         super().reset(seed=seed)
-        init = _reset_init(options)
+        init = _reset_init(options) or self._init
         if seed is None and not self._seeded:
             seed = _first_seed(self.np_random)
         self._seeded = True

@@ -171,6 +171,10 @@ fn parse_action(action: &Bound<'_, PyAny>) -> PyResult<Action> {
         return Err(PyTypeError::new_err("action must be an integer, got bool"));
     }
     let i: i64 = action.extract().map_err(|_| {
+        // An integer too large for i64 is out of range, not of the wrong type.
+        if let Ok(index) = action.call_method0("__index__") {
+            return action_error(&index);
+        }
         PyTypeError::new_err(format!(
             "action must be an integer, got {}",
             action
