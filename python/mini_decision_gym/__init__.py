@@ -13,6 +13,7 @@ world (compiled into ``mini_decision_gym._core``), not a reimplementation::
 
 from gymnasium.envs.registration import register, registry
 
+from mini_decision_gym import contract
 from mini_decision_gym._core import Config
 from mini_decision_gym.env import (
     ACTION_NAMES,
@@ -29,6 +30,7 @@ __all__ = [
     "OBS_LOW",
     "OBS_HIGH",
     "Config",
+    "contract",
     "MiniSocialEnv",
     "MiniSocialVectorEnv",
 ]

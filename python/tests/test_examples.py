@@ -1,0 +1,106 @@
+"""A policy trained in Python drops into the robot: the numpy example's
+policy, exported under the ONNX contract, is accepted by
+`mini-decision policy inspect` and plays the very same episodes in
+`mini-decision sim --policy` as in the Python environment.
+
+The Rust side needs the binary: MINI_DECISION_BIN (set by .ci/run)."""
+
+import importlib.util
+import json
+import os
+import pathlib
+import subprocess
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+onnx = pytest.importorskip("onnx")
+from onnx import numpy_helper  # noqa: E402
+
+import mini_decision_gym  # noqa: E402
+
+EXAMPLES = pathlib.Path(__file__).resolve().parents[1] / "examples"
+
+
+def load_example(name):
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def policy(tmp_path_factory):
+    ex = load_example("train_linear_q")
+    w, b, episodes = ex.train(steps=20_000, num_envs=32, seed=0)
+    path = tmp_path_factory.mktemp("policy") / "linear_q.onnx"
+    env = gym.make("MiniSocial-v0")
+    meta = mini_decision_gym.contract.policy_metadata(
+        env, algorithm="linear-q-numpy", seed=0, episodes=episodes, env_steps=20_000
+    )
+    ex.export(w, b, str(path), meta)
+    return path
+
+
+def binary():
+    path = os.environ.get("MINI_DECISION_BIN")
+    if not path:
+        if os.environ.get("CI"):
+            pytest.fail("CI must set MINI_DECISION_BIN")
+        pytest.skip("MINI_DECISION_BIN is not set")
+    return path
+
+
+def test_the_exported_file_follows_the_contract(policy):
+    model = onnx.load(str(policy))
+    onnx.checker.check_model(model, full_check=True)
+    props = {p.key: p.value for p in model.metadata_props}
+    assert props["mini_decision.contract"] == "state11-action10/v1"
+    assert props["mini_decision.model_config_sha256"] == mini_decision_gym.Config().model_sha256
+    assert [i.name for i in model.graph.input] == ["state"]
+    assert [o.name for o in model.graph.output] == ["action_values"]
+
+
+def test_stamp_refuses_a_graph_off_the_contract(policy, tmp_path):
+    model = onnx.load(str(policy))
+    model.graph.output[0].name = "q"
+    model.graph.node[-1].output[0] = "q"
+    bad = tmp_path / "bad.onnx"
+    onnx.save(model, str(bad))
+    with pytest.raises(ValueError, match="'action_values'"):
+        mini_decision_gym.contract.stamp(bad, {})
+
+
+def test_policy_inspect_accepts_it(policy):
+    out = subprocess.run(
+        [binary(), "policy", "inspect", "--json", str(policy)], capture_output=True, text=True
+    )
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report["model_mismatch"] is None
+    assert "linear-q-numpy" in out.stdout
+
+
+def test_sim_plays_the_same_episodes_as_python(policy):
+    episodes, max_steps = 3, 400
+    out = subprocess.run(
+        [binary(), "sim", "--policy", str(policy), "--episodes", str(episodes),
+         "--max-steps", str(max_steps), "--json"],
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 0, out.stderr
+    rust = json.loads(out.stdout)["episodes"]
+    # The graph's arithmetic in float32, as tract runs it.
+    t = {i.name: numpy_helper.to_array(i) for i in onnx.load(str(policy)).graph.initializer}
+    env = gym.make("MiniSocial-v0", max_steps=max_steps)
+    for k in range(episodes):
+        obs, _ = env.reset(seed=k)  # sim seeds episode k with seed + k
+        while True:
+            q = (obs * t["inv_scale"]) @ t["weight"] + t["bias"]
+            obs, _, terminated, truncated, info = env.step(int(np.argmax(q)))
+            if terminated or truncated:
+                break
+        python = {key: info["episode"][key] for key in rust[k]}
+        assert python == rust[k], f"episode {k}"
