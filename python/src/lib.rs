@@ -2,7 +2,7 @@
 //! behind the Python package. The Gymnasium classes live in Python
 //! (`mini_decision_gym/env.py`, `vector.py`) and call these.
 
-use mini_decision::env::{EpisodeSummary, Env, EnvOptions, Step, VecEnv, VecStep};
+use mini_decision::env::{Env, EnvOptions, EpisodeSummary, Step, VecEnv, VecStep};
 use mini_decision::model::{Action, ConfigError, Model, ModelConfig, OBS_SIZE, Process};
 use mini_decision::world::SimConfig;
 use mini_decision::world::sim::Init;
@@ -32,9 +32,7 @@ fn config_source(what: &str, obj: &Bound<'_, PyAny>) -> PyResult<(String, String
         let text: String = py
             .import("json")?
             .call_method1("dumps", (obj,))
-            .map_err(|e| {
-                PyTypeError::new_err(format!("{what}: the dict is not plain data: {e}"))
-            })?
+            .map_err(|e| PyTypeError::new_err(format!("{what}: the dict is not plain data: {e}")))?
             .extract()?;
         return Ok((text, format!("{what} dict")));
     }
@@ -266,7 +264,13 @@ impl PyEnv {
         &mut self,
         py: Python<'py>,
         action: &Bound<'py, PyAny>,
-    ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, Bound<'py, PyDict>)> {
+    ) -> PyResult<(
+        Bound<'py, PyArray1<f32>>,
+        f64,
+        bool,
+        bool,
+        Bound<'py, PyDict>,
+    )> {
         let action = parse_action(action)?;
         let s = self
             .env
@@ -389,7 +393,9 @@ impl PyVecEnv {
             let mut episodes = Vec::with_capacity(ended.len());
             for &i in &ended {
                 rows.extend_from_slice(&out.final_observations[i * OBS_SIZE..(i + 1) * OBS_SIZE]);
-                let e = out.episodes[i].as_ref().expect("an ended episode has metrics");
+                let e = out.episodes[i]
+                    .as_ref()
+                    .expect("an ended episode has metrics");
                 episodes.push(episode_dict(py, e)?);
             }
             let rows = PyArray1::from_vec(py, rows)
