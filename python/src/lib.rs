@@ -78,6 +78,8 @@ impl PyConfig {
             }
         };
         let sim = match sim.filter(|s| !s.is_none()) {
+            // The shipped world, validated against this model (its light
+            // intensities must sit on the right side of the dark threshold).
             None => SimConfig::from_yaml(
                 mini_decision::world::sim::DEFAULT_SIM_YAML,
                 "embedded config/sim.yaml",
@@ -221,6 +223,14 @@ fn step_info<'py>(py: Python<'py>, s: &Step) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
+type StepResult<'py> = (
+    Bound<'py, PyArray1<f32>>,
+    f64,
+    bool,
+    bool,
+    Bound<'py, PyDict>,
+);
+
 /// One simulated robot: `mini_decision::env::Env`.
 #[pyclass(module = "mini_decision_gym._core", name = "Env")]
 struct PyEnv {
@@ -259,18 +269,11 @@ impl PyEnv {
     }
 
     /// Returns `(observation, reward, terminated, truncated, info)`.
-    #[allow(clippy::type_complexity)]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         action: &Bound<'py, PyAny>,
-    ) -> PyResult<(
-        Bound<'py, PyArray1<f32>>,
-        f64,
-        bool,
-        bool,
-        Bound<'py, PyDict>,
-    )> {
+    ) -> PyResult<StepResult<'py>> {
         let action = parse_action(action)?;
         let s = self
             .env
