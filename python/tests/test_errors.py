@@ -145,3 +145,11 @@ def test_an_internal_error_is_an_exception_not_a_crash():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0 and out.stdout.strip() == "alive", out.stderr
+
+
+def test_the_shipped_world_is_checked_against_a_given_model():
+    # With dark below 2, the shipped dark periods (light 0..4) are not dark.
+    model, _ = default_dicts()
+    model["stimuli"]["dark_below"] = 2.0
+    with pytest.raises(ValueError, match=r"embedded config/sim.yaml: light\.dark_intensity"):
+        MiniSocialEnv(model=model)
