@@ -4,7 +4,7 @@ ONNX contract: linear Q-learning on the native vector environment.
     pip install ./python onnx
     python python/examples/train_linear_q.py --out linear_q.onnx
     mini-decision policy inspect linear_q.onnx
-    mini-decision sim --policy linear_q.onnx --episodes 20
+    mini-decision sim --policy linear_q.onnx --episodes 10   # the same means as printed
 
 A linear Q-function is far weaker than the project's networks; the point is
 the path (train in Python, export, drop into the robot), which CI runs
@@ -128,13 +128,15 @@ def main() -> None:
     export(w, b, args.out, metadata)
     print(f"wrote {args.out} ({episodes} training episodes, {args.steps} steps)")
     if args.eval_episodes:
-        trained = evaluate(lambda o: int(q_values(w, b, o).argmax()), args.eval_episodes, 1000)
+        # Seeds 0.. as `sim` uses them: its means are these (to float32
+        # rounding in the greedy choice).
+        trained = evaluate(lambda o: int(q_values(w, b, o).argmax()), args.eval_episodes, 0)
         rng = np.random.default_rng(args.seed)
-        random = evaluate(lambda o: int(rng.integers(10)), args.eval_episodes, 1000)
+        random = evaluate(lambda o: int(rng.integers(10)), args.eval_episodes, 0)
         for name, m in (("linear Q", trained), ("random", random)):
             print(f"{name:9} " + ", ".join(f"{k} {v:.1f}" for k, v in m.items()))
     print(f"check it: mini-decision policy inspect {args.out}")
-    print(f"          mini-decision sim --policy {args.out} --episodes 20")
+    print(f"          mini-decision sim --policy {args.out} --episodes {args.eval_episodes}")
 
 
 if __name__ == "__main__":
