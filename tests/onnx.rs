@@ -174,6 +174,39 @@ fn malformed_policies_are_refused_with_the_reason() {
     refused(&g.to_onnx(&[]), "non-finite");
 }
 
+/// PyTorch's exporter (2.x, `dynamo=True`) records intermediate shapes with
+/// its symbolic batch; such a file must load and compute the same values.
+#[test]
+fn symbolic_intermediate_shapes_as_pytorch_writes_them_are_accepted() {
+    let good = export(&learner(Algo::Dqn));
+    let hinted = edit(&good, |m| {
+        let g = m.graph.as_mut().unwrap();
+        let mut hint = g.input[0].clone();
+        for name in ["norm.centred", "norm.out"] {
+            hint.name = name.into();
+            g.value_info.push(hint.clone());
+        }
+    });
+    let dim = |v: &pb::ValueInfoProto| {
+        let Some(pb::type_proto::Value::TensorType(t)) = &v.r#type.as_ref().unwrap().value else {
+            panic!("a tensor")
+        };
+        t.shape.as_ref().unwrap().dim[0].value.clone()
+    };
+    let m = pb::ModelProto::decode(hinted.as_slice()).unwrap();
+    assert_eq!(
+        dim(&m.graph.as_ref().unwrap().value_info[0]),
+        Some(pb::tensor_shape_proto::dimension::Value::DimParam(
+            "N".into()
+        ))
+    );
+    let a = OnnxPolicy::from_bytes(&good, "a.onnx").unwrap();
+    let b = OnnxPolicy::from_bytes(&hinted, "b.onnx").unwrap();
+    for s in states() {
+        assert_eq!(a.action_values(&s).unwrap(), b.action_values(&s).unwrap());
+    }
+}
+
 #[test]
 fn a_missing_file_names_the_path() {
     let e = OnnxPolicy::load(std::path::Path::new("/nonexistent/p.onnx"))

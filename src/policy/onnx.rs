@@ -147,7 +147,7 @@ impl OnnxPolicy {
         if bytes.is_empty() {
             return Err(fail("the file is empty".into()));
         }
-        let proto =
+        let mut proto =
             pb::ModelProto::decode(bytes).map_err(|e| fail(format!("not an ONNX model ({e})")))?;
         let metadata: BTreeMap<String, String> = proto
             .metadata_props
@@ -192,6 +192,13 @@ impl OnnxPolicy {
         };
         check_io(output, OUTPUT, ACTIONS).map_err(|e| fail(format!("output: {e}")))?;
 
+        // Intermediate shapes are optional hints, and PyTorch's exporter
+        // writes them with its symbolic batch ("N"), which tract will not
+        // unify with the single-state plan's batch of 1: drop them, tract
+        // infers every shape from the input anyway.
+        if let Some(g) = proto.graph.as_mut() {
+            g.value_info.clear();
+        }
         // Parsed once; each plan optimises its own copy.
         let parsed = tract_onnx::onnx()
             .model_for_proto_model(&proto)
