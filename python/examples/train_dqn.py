@@ -1,13 +1,14 @@
 """DQN with PyTorch on MiniSocial-v0, exported with PyTorch's ONNX exporter
 under the policy contract ``state11-action10/v1``.
 
-    pip install ./python torch onnx
-    python python/examples/train_dqn.py --steps 500000 --out dqn.onnx
+    pip install ./python torch onnx onnxscript
+    python python/examples/train_dqn.py --steps 300000 --out dqn.onnx
     mini-decision policy inspect dqn.onnx
     mini-decision sim --policy dqn.onnx --episodes 20
 
 Not run in CI (PyTorch is a heavy install); the same export path, with a
 numpy-trained policy, is (train_linear_q.py, python/tests/test_examples.py).
+Results of a run are in python/README.md.
 
 The network sees raw observations: the scaling to [0, 1] is its first
 layer, so it is inside the exported graph as the contract requires.
@@ -43,6 +44,9 @@ class QNetwork(nn.Module):
 
 
 def train(args) -> tuple[QNetwork, int]:
+    # A network this small runs fastest on one thread (measured: 4 ms per
+    # update on one, 40 on two cores shared with other work).
+    torch.set_num_threads(1)
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
     envs = gym.make_vec("MiniSocial-v0", num_envs=args.num_envs)
@@ -74,11 +78,11 @@ def train(args) -> tuple[QNetwork, int]:
             for i in np.flatnonzero(info["_final_obs"]):
                 succ[i] = info["final_obs"][i]
             episodes += int(info["_final_obs"].sum())
-        for i in range(args.num_envs):
-            s_buf[pos], s2_buf[pos], a_buf[pos] = obs[i], succ[i], actions[i]
-            r_buf[pos], d_buf[pos] = rewards[i], float(terminated[i])
-            pos = (pos + 1) % cap
-            size = min(size + 1, cap)
+        rows = (pos + np.arange(args.num_envs)) % cap
+        s_buf[rows], s2_buf[rows], a_buf[rows] = obs, succ, actions
+        r_buf[rows], d_buf[rows] = rewards, terminated
+        pos = (pos + args.num_envs) % cap
+        size = min(size + args.num_envs, cap)
         obs = nxt
 
         if size >= args.batch:
@@ -102,14 +106,17 @@ def train(args) -> tuple[QNetwork, int]:
 
 def export(q: QNetwork, path: str, metadata: dict[str, str]) -> None:
     q.eval()
+    # The batch is dynamic (a batch-1 example would be specialised to 1);
+    # one file, weights inside, as the robot's loader reads it.
     torch.onnx.export(
         q,
-        (torch.zeros(1, 11),),
+        (torch.zeros(2, 11),),
         path,
         input_names=[contract.INPUT],
         output_names=[contract.OUTPUT],
-        dynamic_axes={contract.INPUT: {0: "N"}, contract.OUTPUT: {0: "N"}},
+        dynamic_shapes={"state": {0: torch.export.Dim("N")}},
         opset_version=17,
+        external_data=False,
     )
     # The exporter writes no metadata_props: add the contract's.
     contract.stamp(path, metadata)
@@ -118,11 +125,13 @@ def export(q: QNetwork, path: str, metadata: dict[str, str]) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="dqn.onnx")
-    ap.add_argument("--steps", type=int, default=500_000, help="environment steps")
+    ap.add_argument("--steps", type=int, default=300_000, help="environment steps")
     ap.add_argument("--num-envs", type=int, default=16)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--lr", type=float, default=5e-4)
-    ap.add_argument("--gamma", type=float, default=0.99)
+    ap.add_argument("--lr", type=float, default=1e-3)
+    # 0.9 as the project's DQN presets (config/algorithms/dqn.yaml): 0.99
+    # did not learn to survive there.
+    ap.add_argument("--gamma", type=float, default=0.9)
     ap.add_argument("--batch", type=int, default=128)
     ap.add_argument("--buffer", type=int, default=200_000)
     ap.add_argument("--target-every", type=int, default=250, help="vector steps")

@@ -82,6 +82,23 @@ def test_policy_inspect_accepts_it(policy):
     assert "linear-q-numpy" in out.stdout
 
 
+def test_intermediate_shapes_as_exporters_write_them_are_accepted(policy, tmp_path):
+    # PyTorch's exporter records intermediate shapes with the symbolic batch;
+    # ONNX's shape inference writes the same kind of hints.
+    model = onnx.shape_inference.infer_shapes(onnx.load(str(policy)))
+    hints = {v.name: v.type.tensor_type.shape.dim[0].dim_param for v in model.graph.value_info}
+    assert hints and set(hints.values()) == {"N"}, hints
+    hinted = tmp_path / "hinted.onnx"
+    onnx.save(model, str(hinted))
+    outs = [
+        subprocess.run([binary(), "sim", "--policy", str(p), "--episodes", "2",
+                        "--max-steps", "300", "--json"], capture_output=True, text=True)
+        for p in (policy, hinted)
+    ]
+    assert all(o.returncode == 0 for o in outs), [o.stderr for o in outs]
+    assert json.loads(outs[0].stdout) == json.loads(outs[1].stdout)
+
+
 def test_sim_plays_the_same_episodes_as_python(policy):
     episodes, max_steps = 3, 400
     out = subprocess.run(
