@@ -104,7 +104,8 @@ fn tract_matches_the_actors_of_ppo_and_sac() {
         Hyper::Sac(h) => SacLearner::new(&h, OBS_SIZE, 10, 4),
         _ => unreachable!(),
     };
-    let actors: [(&str, &QNet, &dyn Fn(&[f32]) -> Vec<f32>); 2] = [
+    type Logits<'a> = &'a dyn Fn(&[f32]) -> Vec<f32>;
+    let actors: [(&str, &QNet, Logits); 2] = [
         ("ppo", ppo.network(), &|o| ppo.logits(o)),
         ("sac", sac.network(), &|o| sac.logits(o)),
     ];
