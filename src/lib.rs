@@ -6,6 +6,7 @@
 //! - [`env`]: the virtual environment, scalar and vectorised;
 //! - [`policy`]: what chooses the action (baselines, ONNX policies);
 //! - [`learn`]: the training algorithms;
+//! - [`compare`]: the article's comparison of them (aggregation, figures);
 //! - [`ros`]: the ROS 2 messages, their `.msg` schemas and the node.
 //!
 //! ```
@@ -26,6 +27,7 @@
 //! ```
 
 pub mod bag;
+pub mod compare;
 pub mod decision;
 pub mod env;
 pub mod eval;

@@ -1,6 +1,7 @@
 //! Subcommands and the options they share.
 
 mod bag;
+mod compare;
 mod node;
 mod policy;
 mod sim;
@@ -30,6 +31,9 @@ enum Command {
     Sim(sim::SimArgs),
     /// Train one algorithm on the simulated world and export its policy.
     Train(train::TrainArgs),
+    /// The article's comparison: a sweep of train runs, aggregated into
+    /// Figures 5-8, table.md and results.json.
+    Compare(compare::CompareArgs),
     /// Run the ROS 2 node (accepts --ros-args as `ros2 run` passes them).
     Node(node::NodeArgs),
     /// Write a synthetic ROS 2 session (MCAP) from the simulated world.
@@ -90,6 +94,7 @@ pub fn run() -> Result<()> {
         Command::Replay(args) => bag::replay_bag(&args),
         Command::Sim(args) => sim::run(&args),
         Command::Train(args) => train::run(&args),
+        Command::Compare(args) => compare::run(&args),
         Command::Policy(cmd) => policy::run(&cmd),
         Command::ConfigHash(args) => {
             println!("{}", args.load()?.config_sha256());

@@ -1,0 +1,185 @@
+//! The article's Figures 5-8, redrawn as PNG: per episode, the mean over
+//! runs of the smoothed curves, one line per algorithm, with a band of +-1
+//! sample standard deviation of the smoothed per-run curves.
+//!
+//! Text needs a TrueType font. None is bundled: one is read at run time from
+//! `--font`, `MINI_DECISION_FONT` or the usual system places.
+
+use super::{AlgoStats, Metric};
+use crate::learn::algo::Algo;
+use anyhow::{Context, Result, anyhow, bail};
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+pub const FONT_ENV: &str = "MINI_DECISION_FONT";
+
+/// Where Linux distributions, macOS and Windows keep a sans-serif font.
+const SYSTEM_FONTS: [&str; 8] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu-sans-fonts/DejaVuSans.ttf",
+    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
+    "/System/Library/Fonts/Supplemental/Arial.ttf",
+    "/Library/Fonts/Arial.ttf",
+    "C:\\Windows\\Fonts\\arial.ttf",
+];
+
+/// The four figures: file name, metric, the article's caption.
+pub const FIGURES: [(&str, Metric, &str); 4] = [
+    (
+        "fig5_reward.png",
+        Metric::Reward,
+        "Average reward per episode",
+    ),
+    ("fig6_steps.png", Metric::Steps, "Average steps per episode"),
+    (
+        "fig7_physiological.png",
+        Metric::Physiological,
+        "Average physiological well-being per episode",
+    ),
+    (
+        "fig8_social.png",
+        Metric::Social,
+        "Average social well-being per episode",
+    ),
+];
+
+static FONT: OnceLock<PathBuf> = OnceLock::new();
+
+/// Finds a font (`explicit`, else `$MINI_DECISION_FONT`, else the system's)
+/// and registers it for the figures; once per process.
+pub fn load_font(explicit: Option<&Path>) -> Result<&'static Path> {
+    if let Some(p) = FONT.get() {
+        return Ok(p);
+    }
+    let chosen: PathBuf = match explicit
+        .map(Path::to_path_buf)
+        .or_else(|| std::env::var_os(FONT_ENV).map(PathBuf::from))
+    {
+        Some(p) => {
+            if !p.is_file() {
+                bail!("font {} not found", p.display());
+            }
+            p
+        }
+        None => SYSTEM_FONTS
+            .iter()
+            .map(PathBuf::from)
+            .find(|p| p.is_file())
+            .ok_or_else(|| {
+                anyhow!(
+                    "no font for the figures: none of {} exists; pass --font FILE.ttf or set \
+                     {FONT_ENV} (on Debian or Ubuntu: apt-get install fonts-dejavu-core)",
+                    SYSTEM_FONTS.join(", ")
+                )
+            })?,
+    };
+    let bytes = std::fs::read(&chosen).with_context(|| format!("reading {}", chosen.display()))?;
+    // plotters keeps fonts for the life of the process.
+    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+    plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+        .map_err(|_| anyhow!("{} is not a TrueType/OpenType font", chosen.display()))?;
+    Ok(FONT.get_or_init(|| chosen))
+}
+
+/// Draws one figure for `metric` to `path`. [`load_font`] must have run.
+pub fn figure(
+    path: &Path,
+    metric: Metric,
+    caption: &str,
+    algos: &[(Algo, &AlgoStats)],
+) -> Result<()> {
+    draw(path, metric, caption, algos).map_err(|e| anyhow!("drawing {}: {e}", path.display()))
+}
+
+fn draw(
+    path: &Path,
+    metric: Metric,
+    caption: &str,
+    algos: &[(Algo, &AlgoStats)],
+) -> Result<(), Box<dyn std::error::Error>> {
+    let episodes = algos.iter().map(|(_, s)| s.episodes).max().unwrap_or(1);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (_, s) in algos {
+        let c = s.curve(metric);
+        for (m, sd) in c.mean.iter().zip(&c.std) {
+            let sd = if sd.is_finite() { *sd } else { 0.0 };
+            lo = lo.min(m - sd);
+            hi = hi.max(m + sd);
+        }
+    }
+    if !lo.is_finite() || !hi.is_finite() {
+        (lo, hi) = (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-6);
+    let runs: Vec<usize> = algos.iter().map(|(_, s)| s.runs).collect();
+    let runs = if runs.iter().all(|r| *r == runs[0]) {
+        format!("{} runs", runs[0])
+    } else {
+        "runs per algorithm in table.md".into()
+    };
+
+    let root = BitMapBackend::new(path, (1100, 700)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(caption, ("sans-serif", 28))
+        .margin(16)
+        .x_label_area_size(56)
+        .y_label_area_size(80)
+        .build_cartesian_2d(1.0..episodes.max(2) as f64, (lo - pad)..(hi + pad))?;
+    chart
+        .configure_mesh()
+        .x_desc(format!(
+            "episode ({runs}; 20-episode causal moving average, zero initial state)"
+        ))
+        .y_desc(format!("{} (band: +-1 s.d. over runs)", metric.label()))
+        .light_line_style(RGBColor(238, 238, 238))
+        .axis_desc_style(("sans-serif", 18))
+        .label_style(("sans-serif", 16))
+        .draw()?;
+    for (i, (algo, s)) in algos.iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        let c = s.curve(metric);
+        let x = |e: usize| (e + 1) as f64;
+        if c.std.iter().all(|v| v.is_finite()) {
+            let upper = c
+                .mean
+                .iter()
+                .zip(&c.std)
+                .enumerate()
+                .map(|(e, (m, sd))| (x(e), m + sd));
+            let lower: Vec<(f64, f64)> = c
+                .mean
+                .iter()
+                .zip(&c.std)
+                .enumerate()
+                .map(|(e, (m, sd))| (x(e), m - sd))
+                .collect();
+            let outline: Vec<(f64, f64)> = upper.chain(lower.into_iter().rev()).collect();
+            chart.draw_series(std::iter::once(Polygon::new(
+                outline,
+                color.mix(0.15).filled(),
+            )))?;
+        }
+        chart
+            .draw_series(LineSeries::new(
+                c.mean.iter().enumerate().map(|(e, m)| (x(e), *m)),
+                color.stroke_width(2),
+            ))?
+            .label(algo.name())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", 18))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::LowerRight)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}

@@ -1,0 +1,288 @@
+//! A sweep on disk: `OUT/sweep.yaml` (what was asked for) and one
+//! `mini-decision train` directory per run, `OUT/<algo>/seed-<k>/`. Here a
+//! run directory is read back and checked against the sweep, so a missing,
+//! half-written or mismatched run is named rather than averaged.
+
+use super::RunData;
+use crate::learn::algo::Algo;
+use crate::learn::run::{METRICS_HEADER, RunSpec, RunSummary, write_atomic};
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+pub const SWEEP_FILE: &str = "sweep.yaml";
+
+/// What a sweep asks for, written to `OUT/sweep.yaml` when it starts; a
+/// resumed sweep or `--aggregate-only` is held to it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sweep {
+    /// In `Algo::ALL` order.
+    #[serde(with = "algo_names")]
+    pub algos: Vec<Algo>,
+    /// Seeds 0 .. runs - 1.
+    pub runs: u32,
+    pub episodes: u32,
+    pub max_steps: u32,
+    pub model_config_sha256: String,
+    /// Of the simulated world's configuration, canonical form as for the model.
+    pub sim_config_sha256: String,
+}
+
+mod algo_names {
+    use crate::learn::algo::Algo;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(algos: &[Algo], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(algos.iter().map(|a| a.name()))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Algo>, D::Error> {
+        Vec::<String>::deserialize(d)?
+            .iter()
+            .map(|n| n.parse().map_err(serde::de::Error::custom))
+            .collect()
+    }
+}
+
+impl Sweep {
+    pub fn seeds(&self) -> impl Iterator<Item = u64> + use<> {
+        0..u64::from(self.runs)
+    }
+
+    /// The run directory of one (algorithm, seed).
+    pub fn run_dir(out: &Path, algo: Algo, seed: u64) -> PathBuf {
+        out.join(algo.name()).join(format!("seed-{seed}"))
+    }
+
+    /// The one place a sweep's run is specified: `compare` trains it with
+    /// `mini-decision train` on these fields, and a run directory is checked
+    /// against them.
+    pub fn run_spec(&self, out: &Path, algo: Algo, seed: u64) -> RunSpec {
+        RunSpec {
+            algo,
+            hyper: algo.preset(),
+            episodes: self.episodes,
+            max_steps: self.max_steps,
+            seed,
+            out: Self::run_dir(out, algo, seed),
+        }
+    }
+
+    /// The same sweep command, as `compare` would be asked to run it.
+    pub fn command(&self, out: &Path) -> String {
+        let algos: Vec<&str> = self.algos.iter().map(|a| a.name()).collect();
+        format!(
+            "mini-decision compare --algos {} --runs {} --episodes {} --max-steps {} --out {}",
+            algos.join(","),
+            self.runs,
+            self.episodes,
+            self.max_steps,
+            out.display()
+        )
+    }
+
+    pub fn load(out: &Path) -> Result<Option<Sweep>> {
+        let path = out.join(SWEEP_FILE);
+        if !path.exists() {
+            return Ok(None);
+        }
+        let text =
+            fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+        let sweep =
+            serde_yaml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+        Ok(Some(sweep))
+    }
+
+    pub fn save(&self, out: &Path) -> Result<()> {
+        fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        write_atomic(
+            &out.join(SWEEP_FILE),
+            serde_yaml::to_string(self)?.as_bytes(),
+        )
+    }
+
+    /// Fails, naming each difference, unless `other` asks for the same.
+    pub fn ensure_same(&self, other: &Sweep, out: &Path) -> Result<()> {
+        let mut diffs = String::new();
+        let mut field = |name: &str, was: String, now: String| {
+            if was != now {
+                let _ = write!(diffs, "\n  {name}: {was} there, {now} now");
+            }
+        };
+        let names = |s: &Sweep| {
+            s.algos
+                .iter()
+                .map(|a| a.name())
+                .collect::<Vec<_>>()
+                .join(",")
+        };
+        field("algos", names(self), names(other));
+        field("runs", self.runs.to_string(), other.runs.to_string());
+        field(
+            "episodes",
+            self.episodes.to_string(),
+            other.episodes.to_string(),
+        );
+        field(
+            "max_steps",
+            self.max_steps.to_string(),
+            other.max_steps.to_string(),
+        );
+        field(
+            "model_config_sha256",
+            self.model_config_sha256.clone(),
+            other.model_config_sha256.clone(),
+        );
+        field(
+            "sim_config_sha256",
+            self.sim_config_sha256.clone(),
+            other.sim_config_sha256.clone(),
+        );
+        if !diffs.is_empty() {
+            bail!(
+                "{} belongs to a different sweep:{diffs}\n\
+                 resume with the parameters in its {SWEEP_FILE}, or use another --out",
+                out.display()
+            );
+        }
+        Ok(())
+    }
+}
+
+/// What a run directory holds.
+#[derive(Debug, PartialEq)]
+pub enum RunState {
+    Finished(RunData),
+    /// No directory at all.
+    Missing,
+    /// There, but not a finished run of this sweep: why.
+    Incomplete(String),
+}
+
+/// Reads `dir` and checks it is the finished run `spec` of `sweep`.
+pub fn check_run(sweep: &Sweep, spec: &RunSpec) -> RunState {
+    let dir = &spec.out;
+    if !dir.exists() {
+        return RunState::Missing;
+    }
+    match read_run(sweep, spec) {
+        Ok(data) => RunState::Finished(data),
+        Err(e) => RunState::Incomplete(format!("{e:#}")),
+    }
+}
+
+fn read_run(sweep: &Sweep, spec: &RunSpec) -> Result<RunData> {
+    let dir = &spec.out;
+    let summary_path = dir.join("summary.json");
+    if !summary_path.exists() {
+        bail!("no summary.json (still running, killed, or failed)");
+    }
+    let summary: RunSummary =
+        serde_json::from_str(&fs::read_to_string(&summary_path).context("reading summary.json")?)
+            .context("parsing summary.json")?;
+    let want = |what: &str, got: String, want: String| -> Result<()> {
+        if got != want {
+            bail!("{what} is {got}, the sweep asks for {want}");
+        }
+        Ok(())
+    };
+    want(
+        "the algorithm",
+        summary.algorithm.clone(),
+        spec.algo.name().into(),
+    )?;
+    want("the seed", summary.seed.to_string(), spec.seed.to_string())?;
+    if summary.interrupted {
+        bail!(
+            "interrupted after {} of {} episodes",
+            summary.episodes,
+            summary.episodes_requested
+        );
+    }
+    want(
+        "the episode count",
+        summary.episodes.to_string(),
+        spec.episodes.to_string(),
+    )?;
+    want(
+        "the model configuration",
+        summary.model_config_sha256.clone(),
+        sweep.model_config_sha256.clone(),
+    )?;
+
+    let hyper_text = fs::read_to_string(dir.join("hyperparameters.yaml"))
+        .context("reading hyperparameters.yaml")?;
+    let effective: serde_yaml::Value =
+        serde_yaml::from_str(&hyper_text).context("parsing hyperparameters.yaml")?;
+    let max_steps = effective
+        .get("max_steps")
+        .and_then(serde_yaml::Value::as_u64)
+        .context("hyperparameters.yaml has no max_steps")?;
+    want(
+        "max_steps",
+        max_steps.to_string(),
+        spec.max_steps.to_string(),
+    )?;
+    // Both sides through YAML text, as `train` writes it, so that number
+    // formatting cannot make equal values differ.
+    let preset: serde_yaml::Value = serde_yaml::from_str(&serde_yaml::to_string(&spec.hyper)?)?;
+    if effective.get("hyperparameters") != Some(&preset) {
+        bail!(
+            "its hyperparameters differ from the preset config/algorithms/{}.yaml",
+            spec.algo.name()
+        );
+    }
+
+    let csv = fs::read_to_string(dir.join("metrics.csv")).context("reading metrics.csv")?;
+    let episodes = parse_metrics(&csv).context("metrics.csv")?;
+    if episodes.len() != summary.episodes as usize {
+        bail!(
+            "metrics.csv has {} episodes, summary.json says {}",
+            episodes.len(),
+            summary.episodes
+        );
+    }
+    Ok(RunData {
+        seed: spec.seed,
+        episodes,
+        wall_s: summary.wall_s,
+    })
+}
+
+/// The four metrics and the social reward of each row, checking the header
+/// and that episodes run 1, 2, 3, ...
+pub fn parse_metrics(csv: &str) -> Result<Vec<[f64; 5]>> {
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap_or_default();
+    if header != METRICS_HEADER {
+        bail!("header is `{header}`, expected `{METRICS_HEADER}`");
+    }
+    let columns = METRICS_HEADER.split(',').count();
+    lines
+        .enumerate()
+        .map(|(i, line)| {
+            let row = i + 2;
+            let fields: Vec<&str> = line.split(',').collect();
+            if fields.len() != columns {
+                bail!("line {row} has {} fields, expected {columns}", fields.len());
+            }
+            let num = |k: usize| -> Result<f64> {
+                let v: f64 = fields[k]
+                    .trim()
+                    .parse()
+                    .with_context(|| format!("line {row}: `{}` is not a number", fields[k]))?;
+                if !v.is_finite() {
+                    bail!("line {row}: {v} is not finite");
+                }
+                Ok(v)
+            };
+            if num(0)? != (i + 1) as f64 {
+                bail!("line {row} is episode {}, expected {}", fields[0], i + 1);
+            }
+            Ok([num(1)?, num(2)?, num(3)?, num(4)?, num(5)?])
+        })
+        .collect()
+}
