@@ -264,7 +264,7 @@ fn missing_and_half_written_runs_are_reported_not_averaged() {
     assert_eq!(r["left_out"][0]["algorithm"], "ddqn");
     let table = std::fs::read_to_string(dir.join("table.md")).unwrap();
     assert!(
-        table.contains("| ddqn | left out: 1 of 2 runs not finished"),
+        table.contains("| ddqn | left out: 1 of 2 runs missing or unfinished"),
         "{table}"
     );
 }

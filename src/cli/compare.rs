@@ -404,7 +404,7 @@ fn aggregate_dir(
         } else {
             left_out.push((
                 algo,
-                format!("{} of {} runs not finished", bad.len(), sweep.runs),
+                format!("{} of {} runs missing or unfinished", bad.len(), sweep.runs),
             ));
             problems.extend(bad);
         }
@@ -420,7 +420,7 @@ fn aggregate_dir(
             );
         }
         eprintln!(
-            "WARNING: left out {} (not every run finished):\n  {listing}",
+            "WARNING: left out {} (not every run finished or of this sweep):\n  {listing}",
             left_out
                 .iter()
                 .map(|(a, _)| a.name())

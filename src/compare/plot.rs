@@ -114,6 +114,8 @@ fn draw(
         (lo, hi) = (0.0, 1.0);
     }
     let pad = ((hi - lo) * 0.05).max(1e-6);
+    // Whole numbers unless the axis spans only a few units.
+    let digits = if hi - lo >= 20.0 { 0 } else { 2 };
     let runs: Vec<usize> = algos.iter().map(|(_, s)| s.runs).collect();
     let runs = if runs.iter().all(|r| *r == runs[0]) {
         format!("{} runs", runs[0])
@@ -126,6 +128,7 @@ fn draw(
     let mut chart = ChartBuilder::on(&root)
         .caption(caption, ("sans-serif", 28))
         .margin(16)
+        .margin_right(36)
         .x_label_area_size(56)
         .y_label_area_size(80)
         .build_cartesian_2d(1.0..episodes.max(2) as f64, (lo - pad)..(hi + pad))?;
@@ -136,6 +139,8 @@ fn draw(
         ))
         .y_desc(format!("{} (band: +-1 s.d. over runs)", metric.label()))
         .light_line_style(RGBColor(238, 238, 238))
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .y_label_formatter(&|y| format!("{y:.digits$}"))
         .axis_desc_style(("sans-serif", 18))
         .label_style(("sans-serif", 16))
         .draw()?;
