@@ -270,6 +270,48 @@ fn missing_and_half_written_runs_are_reported_not_averaged() {
 }
 
 #[test]
+fn a_missing_font_is_a_clear_error() {
+    let dir = scratch("compare-font");
+    let sw = sweep(&[Algo::Dqn], 1, 12);
+    sw.save(&dir).unwrap();
+    write_run(&sw, &dir, Algo::Dqn, 0, &ramp(0.0), 10.0);
+    let dir_s = dir.to_str().unwrap();
+    let o = bin(&[
+        "compare",
+        "--aggregate-only",
+        dir_s,
+        "--font",
+        "/no/such/font.ttf",
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("font /no/such/font.ttf not found"),
+        "{}",
+        stderr(&o)
+    );
+    // Not a font at all.
+    let fake = dir.join("fake.ttf");
+    std::fs::write(&fake, "not a font").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_mini-decision"))
+        .args(["compare", "--aggregate-only", dir_s])
+        .env("MINI_DECISION_FONT", &fake)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("is not a TrueType/OpenType font"),
+        "{}",
+        stderr(&o)
+    );
+    // One run: no spread, so the table shows means alone.
+    ok(bin(&["compare", "--aggregate-only", dir_s]));
+    let table = std::fs::read_to_string(dir.join("table.md")).unwrap();
+    assert!(table.contains("| dqn | 1 | 7.5 | 15.0 |"), "{table}");
+    let o = bin(&["compare", "--aggregate-only", dir_s, "--runs", "3"]);
+    assert!(!o.status.success(), "sweep parameters come from sweep.yaml");
+}
+
+#[test]
 fn aggregate_only_needs_a_sweep_file() {
     let dir = scratch("compare-nosweep");
     let o = bin(&["compare", "--aggregate-only", dir.to_str().unwrap()]);

@@ -50,7 +50,11 @@ pub struct CompareArgs {
     plan: bool,
     /// Only aggregate the sweep in DIR (runs made elsewhere); fails, listing
     /// them, if any run is missing or unfinished.
-    #[arg(long, value_name = "DIR", conflicts_with = "out")]
+    #[arg(
+        long,
+        value_name = "DIR",
+        conflicts_with_all = ["out", "algos", "runs", "episodes", "max_steps", "jobs"]
+    )]
     aggregate_only: Option<PathBuf>,
     /// With --aggregate-only: aggregate the algorithms whose runs are all
     /// finished and list the others, instead of failing.
