@@ -6,6 +6,7 @@
 //! - [`env`]: the virtual environment, scalar and vectorised;
 //! - [`policy`]: what chooses the action (baselines, ONNX policies);
 //! - [`learn`]: the training algorithms;
+//! - [`compare`]: the article's comparison of them (aggregation, figures);
 //! - [`ros`]: the ROS 2 messages, their `.msg` schemas and the node.
 //!
 //! ```
@@ -29,6 +30,8 @@
 // env), for the Python package; the rest needs the heavy dependencies.
 #[cfg(feature = "full")]
 pub mod bag;
+#[cfg(feature = "full")]
+pub mod compare;
 #[cfg(feature = "full")]
 pub mod decision;
 pub mod env;
