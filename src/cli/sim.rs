@@ -6,7 +6,7 @@ use clap::{Args, ValueEnum};
 use mini_decision::env::{DEFAULT_MAX_STEPS, End, Env, EnvOptions, EpisodeSummary, MeanSummary};
 use mini_decision::eval::run_episodes;
 use mini_decision::policy::onnx::OnnxPolicy;
-use mini_decision::policy::{Baseline, Policy};
+use mini_decision::policy::{Agent, Baseline, Planner, PlannerConfig};
 
 use mini_decision::world::sim::Init;
 use serde::Serialize;
@@ -14,9 +14,18 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct SimArgs {
-    /// A baseline policy: random, heuristic or always:<action> (e.g. always:wait).
+    /// A baseline policy: random, heuristic, planner or always:<action>
+    /// (e.g. always:wait). The planner plans on the simulator itself, an
+    /// upper bound for the learned policies (config/planner.yaml).
     #[arg(long, value_parser = parse_baseline, conflicts_with = "policy")]
     baseline: Option<Baseline>,
+    /// The planner's configuration (default: the embedded config/planner.yaml).
+    #[arg(long, value_name = "FILE")]
+    planner_config: Option<PathBuf>,
+    /// The planner's budget, overriding its configuration: sampled futures
+    /// per candidate action and steps per future (e.g. 8:100).
+    #[arg(long, value_name = "ROLLOUTS:HORIZON")]
+    planner_budget: Option<String>,
     /// An ONNX policy file (contract state11-action10/v1); without this or
     /// --baseline, the shipped Rainbow policy runs.
     #[arg(long, value_name = "FILE")]
@@ -67,7 +76,12 @@ pub fn run(args: &SimArgs) -> Result<()> {
         InitArg::Random => Init::Random,
         InitArg::Ideal => Init::Ideal,
     };
-    let onnx = |p: OnnxPolicy| -> Box<dyn Policy + Send> {
+    let planner = args.baseline == Some(Baseline::Planner);
+    ensure!(
+        planner || (args.planner_config.is_none() && args.planner_budget.is_none()),
+        "--planner-config and --planner-budget apply only to --baseline planner"
+    );
+    let onnx = |p: OnnxPolicy| -> Box<dyn Agent + Send> {
         if let Some(w) = p.model_mismatch(&model) {
             eprintln!("warning: {w}");
         }
@@ -75,6 +89,16 @@ pub fn run(args: &SimArgs) -> Result<()> {
     };
     let mut policy = match (&args.policy, args.baseline) {
         (Some(path), _) => onnx(OnnxPolicy::load(path)?),
+        (None, Some(Baseline::Planner)) => {
+            let mut cfg = match &args.planner_config {
+                Some(path) => PlannerConfig::from_file(path)?,
+                None => PlannerConfig::default(),
+            };
+            if let Some(budget) = &args.planner_budget {
+                cfg = cfg.with_budget(budget)?;
+            }
+            Box::new(Planner::new(cfg, args.seed))
+        }
         (None, Some(b)) => b.build(&model, args.seed),
         (None, None) => onnx(OnnxPolicy::shipped()?),
     };
@@ -118,7 +142,7 @@ pub fn run(args: &SimArgs) -> Result<()> {
         let survived = episodes.iter().filter(|e| e.end == End::Survived).count();
         println!(
             "{} over {} episodes: reward {:.2}  steps {:.1}  physiological {:.2}  social {:.2} (reward {:.1})  survived {}/{}",
-            policy.describe(),
+            policy.label(),
             episodes.len(),
             mean.reward,
             mean.steps,

@@ -140,6 +140,12 @@ impl Env {
         })
     }
 
+    /// Restarts the world's random stream mid-episode (see
+    /// [`SimWorld::reseed`]); a planner steps reseeded clones to sample futures.
+    pub fn reseed_world(&mut self, seed: u64) {
+        self.world.reseed(seed);
+    }
+
     pub fn observation(&self) -> Observation {
         self.model.observe(&self.state, &self.derived)
     }

@@ -200,6 +200,13 @@ impl SimWorld {
         &self.cfg
     }
 
+    /// Restarts the random stream from `seed`, keeping the world's state (the
+    /// user in the room, the light and what is left of its period): a copy
+    /// reseeded so samples one possible future of the same present.
+    pub fn reseed(&mut self, seed: u64) {
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+    }
+
     /// Starts a new episode and returns its initial state. With a seed, the
     /// random stream restarts from it; without, it continues.
     pub fn reset(&mut self, model: &Model, init: Init, seed: Option<u64>) -> State {
