@@ -22,7 +22,8 @@ pub const DEFAULT_PLANNER_YAML: &str = include_str!("../../config/planner.yaml")
 pub struct PlannerConfig {
     /// Sampled futures per candidate action.
     pub rollouts: u32,
-    /// Steps per sampled future, the candidate's own step included.
+    /// Steps per sampled future of a single-step candidate, its own step
+    /// included.
     pub horizon: u32,
     /// Discount of the rollout return.
     pub discount: f64,
@@ -30,6 +31,8 @@ pub struct PlannerConfig {
     pub tail_reward_per_step: f64,
     /// Steps a held candidate repeats its action (below 2: no held candidates).
     pub hold: u32,
+    /// Steps per sampled future of a held candidate.
+    pub hold_horizon: u32,
     /// How much better than the rollout policy's own action, on average over
     /// the same futures, another move must score to be chosen.
     pub min_advantage: f64,
@@ -57,23 +60,30 @@ impl PlannerConfig {
         Self::from_yaml(&read_file(path)?, &path.display().to_string())
     }
 
-    /// Replaces the budget with `ROLLOUTS:HORIZON` (e.g. `8:100`).
+    /// Replaces the budget with `ROLLOUTS:HORIZON` or
+    /// `ROLLOUTS:HORIZON:HOLD_HORIZON` (e.g. `4:30:400`).
     pub fn with_budget(mut self, budget: &str) -> Result<Self, ConfigError> {
         let invalid = |message: String| ConfigError::Invalid {
             origin: "--planner-budget".into(),
             key: budget.into(),
             message,
         };
-        let (r, h) = budget.split_once(':').ok_or_else(|| {
-            invalid("expected ROLLOUTS:HORIZON, two whole numbers (e.g. 8:100)".into())
-        })?;
+        let parts: Vec<&str> = budget.split(':').collect();
+        if !(2..=3).contains(&parts.len()) {
+            return Err(invalid(
+                "expected ROLLOUTS:HORIZON[:HOLD_HORIZON], whole numbers (e.g. 4:30:400)".into(),
+            ));
+        }
         let number = |s: &str, what: &str| {
             s.trim()
                 .parse::<u32>()
                 .map_err(|_| invalid(format!("{what} `{s}` is not a whole number")))
         };
-        self.rollouts = number(r, "ROLLOUTS")?;
-        self.horizon = number(h, "HORIZON")?;
+        self.rollouts = number(parts[0], "ROLLOUTS")?;
+        self.horizon = number(parts[1], "HORIZON")?;
+        if let Some(h) = parts.get(2) {
+            self.hold_horizon = number(h, "HOLD_HORIZON")?;
+        }
         self.validate()
             .map_err(|(key, message)| invalid(format!("{key} {message}")))?;
         Ok(self)
@@ -84,6 +94,7 @@ impl PlannerConfig {
         for (key, v, max) in [
             ("rollouts", self.rollouts, MAX_ROLLOUTS),
             ("horizon", self.horizon, MAX_HORIZON),
+            ("hold_horizon", self.hold_horizon, MAX_HORIZON),
         ] {
             if !(1..=max).contains(&v) {
                 c.fail(
@@ -117,9 +128,10 @@ impl PlannerConfig {
     }
 }
 
-/// At each step: every distinct candidate action, then the rollout policy,
-/// on `rollouts` sampled futures of `horizon` steps; the best mean
-/// discounted return wins.
+/// At each step: every distinct action once (on `rollouts` sampled futures
+/// of `horizon` steps) and the dark-needing ones held (futures of
+/// `hold_horizon` steps), each followed by the rollout policy and compared
+/// with the rollout policy's own choice on the same futures.
 #[derive(Clone, Debug)]
 pub struct Planner {
     config: PlannerConfig,
@@ -154,12 +166,13 @@ impl Planner {
     }
 
     /// The discounted return of the candidate then the rollout policy, on a
-    /// copy of `root` whose world draws come from `seed`.
-    fn rollout_return(&self, root: &Env, first: Candidate, seed: u64) -> f64 {
+    /// copy of `root` whose world draws come from `seed`, and whether the
+    /// robot died in that future.
+    fn rollout_return(&self, root: &Env, first: Candidate, seed: u64) -> (f64, bool) {
         let mut env = root.clone();
         let mut policy = self.rollout_policy(env.model(), seed);
         let (mut ret, mut weight, mut action) = (0.0, 1.0, first.action);
-        for t in 0..self.config.horizon {
+        for t in 0..first.horizon {
             // A fresh stream per step: the world's draws at step t are the
             // same for every candidate even where their actions drew a
             // different number of times before (common random numbers that
@@ -169,7 +182,7 @@ impl Planner {
             ret += weight * step.reward;
             if step.terminated || step.truncated {
                 // A death forfeits the tail below; the episode's end has none.
-                return ret;
+                return (ret, step.terminated);
             }
             weight *= self.config.discount;
             // The rollout policy sees every step (some keep state); a held
@@ -186,7 +199,8 @@ impl Planner {
         // social reward), or the planner chases the PhysWb of the horizon.
         let left = env.options().max_steps - env.steps();
         let wb_change = env.derived().phys_wb - root.derived().phys_wb;
-        ret + weight * (self.config.tail_reward_per_step * f64::from(left) - wb_change)
+        let tail = self.config.tail_reward_per_step * f64::from(left);
+        (ret + weight * (tail - wb_change), false)
     }
 }
 
@@ -204,24 +218,36 @@ fn is_noop(model: &Model, state: &State, a: Action) -> bool {
 }
 
 /// A first move to score: `action` for `steps` steps, then the rollout
-/// policy. Only its first step is taken; the planner plans again after it.
+/// policy, `horizon` steps in all. Only its first step is taken; the planner
+/// plans again after it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Candidate {
     action: Action,
     steps: u32,
+    horizon: u32,
 }
 
-/// The moves worth scoring from `state`: the rollout policy's own choice
-/// first (the reference the others must beat), then every other action once
-/// in table order, with one representative for all the no-ops; then, with
-/// `hold` above 1, each action that needs the dark and acts now, held `hold`
-/// steps. The dark is the one need that lapses for hundreds of steps
-/// whatever the robot does (the user comes when called): against a lighted
-/// period a single step of sleep barely shows, a dark stretch slept through
-/// does.
-fn candidates(model: &Model, state: &State, own: Action, hold: u32) -> Vec<Candidate> {
-    let once = |action| Candidate { action, steps: 1 };
-    let mut out = vec![once(own)];
+/// The moves worth scoring from `state`, as (the rollout policy's own move,
+/// the others) pairs that share a horizon: every other action once, with one
+/// representative for all the no-ops, against the own action over `horizon`
+/// steps; then, with `hold` above 1, each action that needs the dark and acts
+/// now, held `hold` steps, against the own action over `hold_horizon` steps.
+/// The dark is the one need that lapses for hundreds of steps whatever the
+/// robot does (the user comes when called): against a lighted period a
+/// single step of sleep barely shows, a dark stretch slept through does, and
+/// only a future as long as a lighted period shows a death it causes.
+fn candidates(
+    model: &Model,
+    state: &State,
+    own: Action,
+    c: &PlannerConfig,
+) -> Vec<(Candidate, Vec<Candidate>)> {
+    let once = |action| Candidate {
+        action,
+        steps: 1,
+        horizon: c.horizon,
+    };
+    let mut singles = Vec::new();
     let mut noop_seen = is_noop(model, state, own);
     for a in Action::ALL {
         if a == own {
@@ -233,19 +259,28 @@ fn candidates(model: &Model, state: &State, own: Action, hold: u32) -> Vec<Candi
             }
             noop_seen = true;
         }
-        out.push(once(a));
+        singles.push(once(a));
     }
-    if hold > 1 {
-        for a in Action::ALL {
-            if model.needs(a) == Need::Dark && !is_noop(model, state, a) {
-                out.push(Candidate {
-                    action: a,
-                    steps: hold,
-                });
-            }
+    let mut groups = vec![(once(own), singles)];
+    if c.hold > 1 {
+        let held: Vec<Candidate> = Action::ALL
+            .into_iter()
+            .filter(|&a| model.needs(a) == Need::Dark && !is_noop(model, state, a))
+            .map(|action| Candidate {
+                action,
+                steps: c.hold,
+                horizon: c.hold_horizon,
+            })
+            .collect();
+        if !held.is_empty() {
+            let reference = Candidate {
+                horizon: c.hold_horizon,
+                ..once(own)
+            };
+            groups.push((reference, held));
         }
     }
-    out
+    groups
 }
 
 impl Agent for Planner {
@@ -258,23 +293,40 @@ impl Agent for Planner {
         let own = self
             .rollout_policy(env.model(), seeds[0])
             .act(&env.observation());
-        let moves = candidates(env.model(), env.state(), own, self.config.hold);
+        let groups = candidates(env.model(), env.state(), own, &self.config);
+        // Each group's reference first, then its moves.
+        let moves: Vec<Candidate> = groups
+            .iter()
+            .flat_map(|(r, ms)| std::iter::once(r).chain(ms))
+            .copied()
+            .collect();
         if moves.len() == 1 {
             return own;
         }
-        let returns: Vec<f64> = (0..moves.len() * k)
+        let returns: Vec<(f64, bool)> = (0..moves.len() * k)
             .into_par_iter()
             .map(|j| self.rollout_return(env, moves[j / k], seeds[j % k]))
             .collect();
-        // Paired with the rollout policy's own move on the same futures; a
-        // deviation must win by `min_advantage`, so that noise alone does
-        // not make the planner worse than its rollout policy.
-        let (reference, others) = returns.split_at(k);
+        // Each move is paired with the own move over the same futures; it
+        // must win by `min_advantage`, so that noise alone does not make the
+        // planner worse than its rollout policy.
+        let mut per_move = returns.chunks(k);
+        // The best move that beats the own move by `min_advantage`. A held
+        // move is there to avoid a death: it must also die in fewer of the
+        // futures than the own move (else held sleep wins on the noise of
+        // long futures and costs reward: docs/decisions/0012-planner.md).
         let mut best = (own, self.config.min_advantage);
-        for (m, r) in moves[1..].iter().zip(others.chunks(k)) {
-            let advantage = r.iter().zip(reference).map(|(a, b)| a - b).sum::<f64>() / k as f64;
-            if advantage > best.1 {
-                best = (m.action, advantage);
+        for (_, ms) in &groups {
+            let held = ms[0].steps > 1;
+            let reference = per_move.next().expect("one chunk per move");
+            let deaths = |r: &[(f64, bool)]| r.iter().filter(|x| x.1).count();
+            for (m, r) in ms.iter().zip(per_move.by_ref()) {
+                let advantage =
+                    r.iter().zip(reference).map(|(a, b)| a.0 - b.0).sum::<f64>() / k as f64;
+                let safer = !held || deaths(r) < deaths(reference);
+                if safer && advantage > best.1 {
+                    best = (m.action, advantage);
+                }
             }
         }
         best.0
@@ -283,8 +335,95 @@ impl Agent for Planner {
     fn label(&self) -> String {
         let c = &self.config;
         format!(
-            "planner ({} rollouts x {} steps, discount {}, then {})",
-            c.rollouts, c.horizon, c.discount, c.rollout_policy
+            "planner ({} rollouts x {} steps, held x {}, then {})",
+            c.rollouts, c.horizon, c.hold_horizon, c.rollout_policy
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::EnvOptions;
+
+    /// The no-op grouping is sound: from the same copy and seed, every
+    /// action it groups gives the same step, however the state looks.
+    #[test]
+    fn grouped_noops_step_identically() {
+        let mut env = Env::with_defaults(EnvOptions::default());
+        let mut h = crate::policy::Heuristic::new(env.model());
+        let mut grouped = 0;
+        for seed in 0..20 {
+            let mut obs = env.reset(Some(seed));
+            for t in 0..300u64 {
+                let noops: Vec<Action> = Action::ALL
+                    .into_iter()
+                    .filter(|&a| is_noop(env.model(), env.state(), a))
+                    .collect();
+                let step_with = |a| {
+                    let mut copy = env.clone();
+                    copy.reseed_world(seed * 1000 + t);
+                    let mut step = copy.step(a).unwrap();
+                    // Only this flag may differ: an action without effects
+                    // "applies" them when its needs hold.
+                    step.info.effect_applied = false;
+                    (
+                        step,
+                        *copy.state(),
+                        copy.clone().step(Action::Wait).unwrap(),
+                    )
+                };
+                if let Some((&first, rest)) = noops.split_first() {
+                    let reference = step_with(first);
+                    for &a in rest {
+                        assert_eq!(step_with(a), reference, "{a} vs {first}");
+                        grouped += 1;
+                    }
+                }
+                let step = env.step(h.act(&obs)).unwrap();
+                obs = step.observation;
+                if step.terminated || step.truncated {
+                    break;
+                }
+            }
+        }
+        assert!(grouped > 1000, "only {grouped} grouped actions checked");
+    }
+
+    #[test]
+    fn the_rollout_policy_is_the_reference_and_sleep_is_held_in_the_dark() {
+        let model = Model::default();
+        let c = PlannerConfig::default();
+        let mut dark = model.state_with_deficits([30.0; 7], 0.0, 0.0);
+        let groups = candidates(&model, &dark, Action::PlayAlone, &c);
+        let own = Candidate {
+            action: Action::PlayAlone,
+            steps: 1,
+            horizon: c.horizon,
+        };
+        assert_eq!(groups[0].0, own);
+        // No user and nothing pending: play_with_user, talk, request_affect,
+        // planned_activity and tell_reminder do nothing, one of them is
+        // scored beside sleep, wait, meditate and call_user.
+        assert_eq!(groups[0].1.len(), 5);
+        assert!(
+            groups[0]
+                .1
+                .iter()
+                .all(|m| m.steps == 1 && m.action != own.action)
+        );
+        let held = Candidate {
+            action: Action::Sleep,
+            steps: c.hold,
+            horizon: c.hold_horizon,
+        };
+        let long_own = Candidate {
+            horizon: c.hold_horizon,
+            ..own
+        };
+        assert_eq!(groups[1], (long_own, vec![held]));
+        assert_eq!(groups.len(), 2);
+        dark.light = 50.0;
+        assert_eq!(candidates(&model, &dark, Action::PlayAlone, &c).len(), 1);
     }
 }
