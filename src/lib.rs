@@ -4,7 +4,8 @@
 //! - [`world`]: where a step's perception comes from (the simulator here,
 //!   the robot's sensors in the node);
 //! - [`env`]: the virtual environment, scalar and vectorised;
-//! - [`policy`]: what chooses the action (baselines, ONNX policies);
+//! - [`policy`]: what chooses the action (baselines, ONNX policies), and the
+//!   planner that plans on the simulator itself;
 //! - [`learn`]: the training algorithms;
 //! - [`ros`]: the ROS 2 messages, their `.msg` schemas and the node.
 //!
