@@ -3,11 +3,13 @@
 //! et al. 2018). Built on burn; initialised from our own seeded stream so a
 //! seed fixes the weights on every machine.
 
+use burn::grad_clipping::GradientClippingConfig;
 use burn::module::{Module, Param};
+use burn::optim::{AdamConfig, ModuleOptimizer};
 use burn::tensor::activation::relu;
 use burn::tensor::module::linear;
 use burn::tensor::{Device, Tensor, TensorData};
-use rand::RngExt;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// Learnable noise scales of a noisy layer.
@@ -271,6 +273,24 @@ impl QNet {
             atoms: self.atoms,
         }
     }
+}
+
+/// A learner's devices (plain, and with autodiff for the nets that train)
+/// and its own random stream, seeded.
+pub fn learner_setup(seed: u64) -> (Device, Device, ChaCha8Rng) {
+    let dev = Device::flex();
+    let train_dev = dev.clone().autodiff();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(2);
+    (dev, train_dev, rng)
+}
+
+/// Adam with this epsilon and, optionally, a gradient-norm clip.
+pub fn adam(eps: f64, max_grad_norm: Option<f32>) -> ModuleOptimizer {
+    AdamConfig::new()
+        .with_epsilon(eps as f32)
+        .with_grad_clipping(max_grad_norm.map(GradientClippingConfig::Norm))
+        .init()
 }
 
 /// Host-side helpers: tensors from and to flat vectors.

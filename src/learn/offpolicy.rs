@@ -3,7 +3,7 @@
 
 use super::hyper::{Prioritized, ValueHyper};
 use super::replay::{Batch, NStep, Replay, Sampling, StepEnd};
-use super::task::Task;
+use super::task::{Task, normaliser, training_seed};
 use super::value::{UpdateStats, ValueLearner};
 use crate::env::EpisodeSummary;
 use rand::SeedableRng;
@@ -183,14 +183,7 @@ pub fn train_off_policy(
     stop: &AtomicBool,
     mut on_episode: impl FnMut(&EpisodeRecord),
 ) {
-    let (shift, scale) = task.normalisation();
-    let normalise = |obs: &[f32]| -> Vec<f32> {
-        obs.iter()
-            .zip(&shift)
-            .zip(&scale)
-            .map(|((x, s), k)| (x - s) * k)
-            .collect()
-    };
+    let normalise = normaliser(task);
     let sampling = match &lp.prioritized {
         Some(p) => Sampling::Prioritized {
             alpha: p.alpha,
@@ -206,9 +199,7 @@ pub fn train_off_policy(
     let mut batch = Batch::default();
     let mut progress = Progress::start();
 
-    // Training episodes draw from their own world stream, apart from the
-    // evaluation seeds (`sim --seed`), which restart the stream per episode.
-    let mut obs = normalise(&task.reset(Some(seed ^ 0x7472_6169_6e69_6e67)));
+    let mut obs = normalise(&task.reset(Some(training_seed(seed))));
     while !progress.spent(budget) && !stop.load(Ordering::Relaxed) {
         let metrics = loop {
             let action = learner.explore(&obs, progress.env_steps());

@@ -6,16 +6,14 @@
 //! their own Adam, as Table 5 gives each a learning rate.
 
 use super::hyper::PpoHyper;
-use super::nets::{QNet, QNetSpec, sample_index, tensor2, to_vec};
+use super::nets::{QNet, QNetSpec, adam, learner_setup, sample_index, tensor2, to_vec};
 use super::offpolicy::{Budget, EpisodeRecord, Progress};
-use super::task::Task;
+use super::task::{Task, normaliser, training_seed};
 use super::value::softmax;
-use burn::grad_clipping::GradientClippingConfig;
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::activation::log_softmax;
 use burn::tensor::{Device, Int, Tensor, TensorData};
-use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -85,10 +83,7 @@ pub struct PpoLearner {
 
 impl PpoLearner {
     pub fn new(hp: &PpoHyper, inputs: usize, actions: usize, seed: u64) -> Self {
-        let dev = Device::flex();
-        let train_dev = dev.clone().autodiff();
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(2);
+        let (dev, train_dev, mut rng) = learner_setup(seed);
         let spec = |actions| QNetSpec {
             inputs,
             hidden: hp.hidden.clone(),
@@ -99,19 +94,13 @@ impl PpoLearner {
         };
         let actor = QNet::new(&spec(actions), &mut rng, &train_dev);
         let critic = QNet::new(&spec(1), &mut rng, &train_dev);
-        let adam = || {
-            AdamConfig::new()
-                .with_epsilon(hp.adam_eps as f32)
-                .with_grad_clipping(Some(GradientClippingConfig::Norm(hp.max_grad_norm)))
-                .init()
-        };
         PpoLearner {
             actor_eval: actor.valid(),
             critic_eval: critic.valid(),
             actor,
             critic,
-            actor_optim: adam(),
-            critic_optim: adam(),
+            actor_optim: adam(hp.adam_eps, Some(hp.max_grad_norm)),
+            critic_optim: adam(hp.adam_eps, Some(hp.max_grad_norm)),
             rng,
             updates: 0,
             inputs,
@@ -231,20 +220,12 @@ pub fn train_ppo(
     stop: &AtomicBool,
     mut on_episode: impl FnMut(&EpisodeRecord),
 ) -> PpoLearner {
-    let (shift, scale) = task.normalisation();
-    let normalise = |obs: &[f32]| -> Vec<f32> {
-        obs.iter()
-            .zip(&shift)
-            .zip(&scale)
-            .map(|((x, s), k)| (x - s) * k)
-            .collect()
-    };
+    let normalise = normaliser(task);
     let mut learner = PpoLearner::new(hp, task.obs_dim(), task.n_actions(), seed);
     let mut progress = Progress::start();
     let mut rollout = Rollout::default();
     let gamma = hp.gamma as f32;
-    // The same training stream as the value-based learners.
-    let mut obs = normalise(&task.reset(Some(seed ^ 0x7472_6169_6e69_6e67)));
+    let mut obs = normalise(&task.reset(Some(training_seed(seed))));
     'training: loop {
         rollout.clear();
         while rollout.len() < hp.rollout_steps {

@@ -11,17 +11,16 @@
 //! Replay and the training loop are the value-based learners' (offpolicy.rs).
 
 use super::hyper::SacHyper;
-use super::nets::{QNet, QNetSpec, sample_index, tensor2, to_vec};
+use super::nets::{QNet, QNetSpec, adam, learner_setup, sample_index, tensor2, to_vec};
 use super::offpolicy::{Budget, EpisodeRecord, OffPolicy, ReplayLoop, train_off_policy};
 use super::replay::Batch;
 use super::task::Task;
 use super::value::{UpdateStats, softmax};
-use burn::grad_clipping::GradientClippingConfig;
 use burn::module::{Module, Param};
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::activation::log_softmax;
 use burn::tensor::{Device, Int, Tensor, TensorData};
-use rand::{RngExt, SeedableRng};
+use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use std::sync::atomic::AtomicBool;
 
@@ -78,10 +77,7 @@ pub struct SacLearner {
 
 impl SacLearner {
     pub fn new(hp: &SacHyper, inputs: usize, actions: usize, seed: u64) -> Self {
-        let dev = Device::flex();
-        let train_dev = dev.clone().autodiff();
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(2);
+        let (dev, train_dev, mut rng) = learner_setup(seed);
         let spec = QNetSpec {
             inputs,
             hidden: hp.hidden.clone(),
@@ -101,12 +97,7 @@ impl SacLearner {
                 &train_dev,
             ),
         };
-        let adam = |clip: bool| {
-            AdamConfig::new()
-                .with_epsilon(hp.adam_eps as f32)
-                .with_grad_clipping(clip.then_some(GradientClippingConfig::Norm(hp.max_grad_norm)))
-                .init()
-        };
+        let clip = Some(hp.max_grad_norm);
         SacLearner {
             actor_eval: actor.valid(),
             critics_eval: critics.valid(),
@@ -114,9 +105,9 @@ impl SacLearner {
             actor,
             critics,
             temperature,
-            actor_optim: adam(true),
-            critic_optim: adam(true),
-            alpha_optim: adam(false),
+            actor_optim: adam(hp.adam_eps, clip),
+            critic_optim: adam(hp.adam_eps, clip),
+            alpha_optim: adam(hp.adam_eps, None),
             target_entropy: (hp.target_entropy_fraction * (actions as f64).ln()) as f32,
             rng,
             updates: 0,

@@ -26,6 +26,25 @@ pub trait Task {
     fn step(&mut self, action: usize) -> TaskStep;
 }
 
+/// The task's fixed input normalisation as a function.
+pub fn normaliser(task: &dyn Task) -> impl Fn(&[f32]) -> Vec<f32> + use<> {
+    let (shift, scale) = task.normalisation();
+    move |obs: &[f32]| {
+        obs.iter()
+            .zip(&shift)
+            .zip(&scale)
+            .map(|((x, s), k)| (x - s) * k)
+            .collect()
+    }
+}
+
+/// The seed of a run's first training episode: training draws from its own
+/// world stream, apart from the evaluation seeds (`sim --seed`), which
+/// restart the stream per episode.
+pub fn training_seed(seed: u64) -> u64 {
+    seed ^ 0x7472_6169_6e69_6e67
+}
+
 /// Mini's virtual environment as a [`Task`].
 pub struct MiniTask(pub Env);
 

@@ -12,15 +12,14 @@
 
 use super::distributional::Support;
 use super::hyper::{Loss, ValueHyper};
-use super::nets::{Noise, QNet, QNetSpec, tensor2, to_vec};
+use super::nets::{Noise, QNet, QNetSpec, adam, learner_setup, tensor2, to_vec};
 use super::replay::Batch;
 use crate::policy::greedy as argmax;
-use burn::grad_clipping::GradientClippingConfig;
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::activation::log_softmax;
 use burn::tensor::{Device, Int, Tensor, TensorData};
-use rand::{RngExt, SeedableRng};
+use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
 /// What one update measured.
@@ -53,10 +52,7 @@ pub struct ValueLearner {
 
 impl ValueLearner {
     pub fn new(hp: &ValueHyper, inputs: usize, actions: usize, seed: u64) -> Self {
-        let dev = Device::flex();
-        let train_dev = dev.clone().autodiff();
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(2);
+        let (dev, train_dev, mut rng) = learner_setup(seed);
         let spec = QNetSpec {
             inputs,
             hidden: hp.hidden.clone(),
@@ -67,10 +63,7 @@ impl ValueLearner {
         };
         let online = QNet::new(&spec, &mut rng, &train_dev);
         let actor = online.valid();
-        let optim = AdamConfig::new()
-            .with_epsilon(hp.adam_eps as f32)
-            .with_grad_clipping(Some(GradientClippingConfig::Norm(hp.max_grad_norm)))
-            .init();
+        let optim = adam(hp.adam_eps, Some(hp.max_grad_norm));
         let noise = online.is_noisy().then(|| online.sample_noise(&mut rng));
         ValueLearner {
             support: hp
