@@ -259,3 +259,31 @@ fn replay_expect_guards_the_golden_decisions_and_compare_reports_disagreement() 
     assert!(agree < 1.0, "{agree}");
     assert!(!v["disagreements"].as_array().unwrap().is_empty());
 }
+
+#[test]
+fn a_closed_pipe_ends_a_printing_command_quietly() {
+    use std::io::{BufRead, BufReader};
+    // Far more than a pipe buffer holds, so the writer meets the closed end.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_mini-decision"))
+        .args([
+            "sim",
+            "--baseline",
+            "random",
+            "--episodes",
+            "5000",
+            "--max-steps",
+            "1",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the binary runs");
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    assert!(!first.is_empty());
+    let o = child.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert!(!err.contains("panicked"), "{err}");
+}

@@ -86,9 +86,24 @@ impl SimWorldArgs {
     }
 }
 
+/// Printing commands end quietly when their reader goes away (`... | head`),
+/// as Unix tools do, instead of panicking on the broken pipe. Not the node:
+/// a closed log pipe must not stop the robot deciding.
+fn die_on_broken_pipe() {
+    #[cfg(unix)]
+    // SAFETY: called once at start-up, before any thread is spawned.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 pub fn run() -> Result<()> {
     let (own, ros) = mini_decision::ros::args::RosArgs::split(std::env::args());
-    match Cli::parse_from(own).command {
+    let command = Cli::parse_from(own).command;
+    if !matches!(command, Command::Node(_)) {
+        die_on_broken_pipe();
+    }
+    match command {
         Command::Node(args) => node::run(&args, &ros),
         Command::SynthBag(args) => bag::synth_bag(&args),
         Command::Replay(args) => bag::replay_bag(&args),
