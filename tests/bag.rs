@@ -206,6 +206,13 @@ fn the_recorder_rotates_and_every_file_is_a_complete_bag() {
     use mini_decision::bag::recorder::{Recorder, RecorderConfig};
     use mini_decision::ros::msg;
     let dir = temp("rec");
+    let lp = mini_decision::decision::DecisionLoop::new(
+        Model::new(ModelConfig::default()),
+        Box::new(OnnxPolicy::shipped().unwrap()),
+        InputConfig::default(),
+        None,
+    );
+    let mut state = lp.snapshot("hash");
     let mut r = Recorder::new(
         RecorderConfig {
             dir: dir.clone(),
@@ -213,6 +220,7 @@ fn the_recorder_rotates_and_every_file_is_a_complete_bag() {
             max_age: std::time::Duration::from_secs(3600),
         },
         Topics::default(),
+        &state,
     )
     .unwrap();
     for k in 0..3i64 {
@@ -222,6 +230,9 @@ fn the_recorder_rotates_and_every_file_is_a_complete_bag() {
             variance: 0.0,
         };
         r.write("/mini/light", k + 1, k + 1, &m).unwrap();
+        // The next file starts from the state after this "tick".
+        state.tick = 10 * (k as u64 + 1);
+        r.set_state(&state);
     }
     let files = r.finish().unwrap();
     assert_eq!(files.len(), 3);
@@ -230,6 +241,8 @@ fn the_recorder_rotates_and_every_file_is_a_complete_bag() {
         assert!(bag.truncated.is_none(), "{} is complete", f.display());
         assert_eq!(bag.messages.len(), 1);
         assert_eq!(bag.messages[0].log_ns, k as i64 + 1);
+        let start = bag.start_state.expect("each file starts with its state");
+        assert_eq!(start.tick, 10 * k as u64, "{}", f.display());
     }
     std::fs::remove_dir_all(dir).ok();
 }

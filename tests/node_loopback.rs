@@ -583,15 +583,27 @@ fn late_ticks_are_skipped_not_bunched() {
 }
 
 /// The black box: a recording of the live node replays to the same
-/// decisions, tick for tick.
+/// decisions, tick for tick — here a node that restored a saved state, far
+/// from a fresh start, so replay must start from it too.
 #[test]
 fn a_recording_replays_to_the_live_nodes_decisions() {
     use mini_decision::bag::replay::{ReplayOptions, replay};
     use mini_decision::bag::{InputTopics, read_inputs};
-    use mini_decision::decision::InputConfig;
+    use mini_decision::decision::{DecisionLoop, InputConfig};
     use mini_decision::ros::cdr;
     let dir = temp_dir("record");
     let rec = dir.join("rec");
+    let model = || mini_decision::model::Model::new(mini_decision::model::ModelConfig::default());
+    let mut saved = DecisionLoop::new(
+        model(),
+        Box::new(OnnxPolicy::shipped().unwrap()),
+        InputConfig::default(),
+        None,
+    )
+    .snapshot(model().config_sha256());
+    saved.tick = 500;
+    saved.values = [20.0, 80.0, 35.0, 60.0, 90.0, 15.0, 70.0];
+    saved.save(&dir.join("state.json")).unwrap();
     let mut opts = options(config(&dir), 165, None);
     opts.record = Some(mini_decision::bag::recorder::RecorderConfig {
         dir: rec.clone(),
@@ -655,14 +667,16 @@ fn a_recording_replays_to_the_live_nodes_decisions() {
         }
     }
     assert!(live.len() >= 20);
+    assert_eq!(live[0].0, 501, "the node continued from the saved state");
     let bag = read_inputs(&files[0], &InputTopics::from(&NodeConfig::default().topics)).unwrap();
     assert!(
         bag.messages.len() >= 100,
         "inputs recorded: {}",
         bag.messages.len()
     );
+    assert_eq!(bag.start_state.as_ref().map(|s| s.tick), Some(500));
     let mut replayed = Vec::new();
-    let model = mini_decision::model::Model::new(mini_decision::model::ModelConfig::default());
+    let model = model();
     let opts = ReplayOptions {
         tick_ns: 100_000_000,
         start_s: None,

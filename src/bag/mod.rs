@@ -8,6 +8,7 @@ pub mod replay;
 pub mod synth;
 
 use crate::decision::Input;
+use crate::decision::persist::SavedState;
 use crate::ros::{cdr, msg, schema};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -28,6 +29,14 @@ const TOUCH: &str = "mini_decision_msgs/msg/Touch";
 const AGENDA: &str = "mini_decision_msgs/msg/AgendaEvent";
 const ACTION: &str = "mini_decision_msgs/msg/ActionCommand";
 const STATE: &str = "mini_decision_msgs/msg/DecisionState";
+const START: &str = "std_msgs/msg/String";
+
+/// Where a recording keeps the decision state its file starts from: a
+/// node restored from a saved state, or one recording past a rotation,
+/// does not start from scratch, and replay must not either.
+pub fn start_state_topic(state_topic: &str) -> String {
+    format!("{state_topic}/start")
+}
 
 /// QoS metadata as rosbag2 stores it (numeric enums, which Humble and Jazzy
 /// both parse): reliable or best effort, volatile or transient local.
@@ -117,6 +126,16 @@ impl<W: Write + Seek> BagWriter<W> {
         self.channel(state, STATE, &offered_qos(true, false))
     }
 
+    /// The start-state channel of a recording (transient local: it is the
+    /// file's one message there).
+    pub fn declare_start(&mut self, state_topic: &str) -> Result<(), BagError> {
+        self.channel(
+            &start_state_topic(state_topic),
+            START,
+            &offered_qos(true, true),
+        )
+    }
+
     /// Writes one message (receive time `log_ns`, source time `publish_ns`).
     pub fn write<T: Serialize>(
         &mut self,
@@ -199,6 +218,9 @@ pub struct BagInputs {
     /// Tick times recorded by the node (its `DecisionState` messages), in
     /// order; empty for a bag of inputs only.
     pub tick_times: Vec<i64>,
+    /// The state a recording's file starts from (its first start-state
+    /// message); none for a bag of inputs only.
+    pub start_state: Option<SavedState>,
 }
 
 /// The `.mcap` file of `path`: the file itself, or the first `.mcap` in a
@@ -232,6 +254,13 @@ fn decode_input(ty: &str, data: &[u8]) -> Option<Input> {
     }
 }
 
+fn decode_start(data: &[u8]) -> Result<SavedState, String> {
+    let text: msg::StringMsg = cdr::decode(data).map_err(|e| e.to_string())?;
+    let saved: SavedState = serde_json::from_str(&text.data).map_err(|e| e.to_string())?;
+    saved.validate()?;
+    Ok(saved)
+}
+
 /// Reads the input topics of a bag, in receive-time order.
 pub fn read_inputs(path: &Path, topics: &InputTopics) -> Result<BagInputs, BagError> {
     let file = mcap_file(path)?;
@@ -249,6 +278,7 @@ pub fn read_inputs(path: &Path, topics: &InputTopics) -> Result<BagInputs, BagEr
         (&topics.touch, TOUCH),
         (&topics.agenda, AGENDA),
     ];
+    let start_topic = start_state_topic(&topics.state);
     let stream =
         mcap::MessageStream::new(&bytes).map_err(|e| fmt(format!("not an MCAP file: {e}")))?;
     let mut out = BagInputs::default();
@@ -269,6 +299,16 @@ pub fn read_inputs(path: &Path, topics: &InputTopics) -> Result<BagInputs, BagEr
             && m.channel.schema.as_ref().is_some_and(|s| s.name == STATE)
         {
             out.tick_times.push(m.log_time.min(i64::MAX as u64) as i64);
+            continue;
+        }
+        if m.channel.topic == start_topic
+            && m.channel.schema.as_ref().is_some_and(|s| s.name == START)
+        {
+            if out.start_state.is_none() {
+                out.start_state = Some(decode_start(&m.data).map_err(|e| {
+                    fmt(format!("topic {start_topic}: unreadable start state: {e}"))
+                })?);
+            }
             continue;
         }
         let Some((_, ty)) = wanted.iter().find(|(t, _)| **t == m.channel.topic) else {

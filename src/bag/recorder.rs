@@ -2,9 +2,15 @@
 //! every output, in MCAP files rotated by size and age, flushed every second
 //! so that a crash loses at most the last second. A recording replays to the
 //! live node's decisions: its `DecisionState` messages give replay the tick
-//! times.
+//! times, and each file starts with the decision state it continues from
+//! (the node's saved state, restored at start, or the state at a rotation;
+//! the input filters' short memory — the face timeout, the last light — is
+//! not in it, so a file after a rotation replays from the model's state
+//! with fresh filters).
 
-use super::{BagError, BagWriter, InputTopics};
+use super::{BagError, BagWriter, InputTopics, start_state_topic};
+use crate::decision::persist::SavedState;
+use crate::ros::msg::StringMsg;
 use crate::ros::params::Topics;
 use serde::Serialize;
 use std::io::BufWriter;
@@ -28,12 +34,15 @@ pub struct Recorder {
     bytes: u64,
     last_flush: Instant,
     part: u32,
+    /// The state the next file starts from, as JSON.
+    start: String,
     /// Files finished so far, and the one being written.
     pub files: Vec<PathBuf>,
 }
 
 impl Recorder {
-    pub fn new(cfg: RecorderConfig, topics: Topics) -> Result<Self, BagError> {
+    /// Starts recording from `start`, the loop's state now.
+    pub fn new(cfg: RecorderConfig, topics: Topics, start: &SavedState) -> Result<Self, BagError> {
         std::fs::create_dir_all(&cfg.dir).map_err(|e| BagError::Io {
             path: cfg.dir.clone(),
             problem: e.to_string(),
@@ -46,8 +55,10 @@ impl Recorder {
             bytes: 0,
             last_flush: Instant::now(),
             part: 0,
+            start: String::new(),
             files: Vec::new(),
         };
+        r.set_state(start);
         r.open()?;
         Ok(r)
     }
@@ -62,11 +73,22 @@ impl Recorder {
         let mut w = BagWriter::create(&path)?;
         w.declare_inputs(&InputTopics::from(&self.topics))?;
         w.declare_outputs(&self.topics.action, &self.topics.state)?;
+        w.declare_start(&self.topics.state)?;
+        let now = crate::ros::node::now_ns();
+        let start = StringMsg {
+            data: self.start.clone(),
+        };
+        w.write(&start_state_topic(&self.topics.state), now, now, &start)?;
         self.out = Some(w);
         self.files.push(path);
         self.opened = Instant::now();
         self.bytes = 0;
         Ok(())
+    }
+
+    /// The loop's state after a tick: where a file opened next starts.
+    pub fn set_state(&mut self, state: &SavedState) {
+        self.start = serde_json::to_string(state).expect("a saved state serialises");
     }
 
     /// Records one message on `topic` (received, or published, at `log_ns`).

@@ -62,6 +62,11 @@ pub fn replay_with_shadow(
     mut on_tick: impl FnMut(i64, &TickOutput) -> Result<(), BagError>,
 ) -> Result<ReplaySummary, BagError> {
     let mut lp = DecisionLoop::new(model, policy, inputs, None);
+    // A recording continues from the state its file starts with; a replay
+    // cut with --start begins mid-file, from scratch.
+    if let (Some(saved), None) = (&bag.start_state, opts.start_s) {
+        lp.restore(saved);
+    }
     let shadowed = shadow.is_some();
     lp.set_shadow(shadow);
     // Ticks fall on the grid of the period (as the synthetic sessions' and

@@ -45,6 +45,12 @@ impl Header {
     }
 }
 
+/// `std_msgs/msg/String`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StringMsg {
+    pub data: String,
+}
+
 /// `sensor_msgs/msg/Illuminance`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Illuminance {

@@ -371,8 +371,12 @@ pub async fn run(
 
     let mut recorder = match &opts.record {
         Some(rc) => Some(
-            crate::bag::recorder::Recorder::new(rc.clone(), cfg.topics.clone())
-                .map_err(anyhow::Error::from)?,
+            crate::bag::recorder::Recorder::new(
+                rc.clone(),
+                cfg.topics.clone(),
+                &lp.snapshot(&model_hash),
+            )
+            .map_err(anyhow::Error::from)?,
         ),
         None => None,
     };
@@ -441,6 +445,7 @@ pub async fn run(
                         .as_ref()
                         .map_or(Ok(()), |c| r.write(&topics.action, tick_ns, tick_ns, c))
                         .and_then(|()| r.write(&topics.state, tick_ns, tick_ns, &tick.state));
+                    r.set_state(&lp.snapshot(&model_hash));
                     if let Err(e) = written {
                         say(LogLevel::Error, &format!("recording: {e}"));
                     }

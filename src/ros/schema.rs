@@ -24,6 +24,10 @@ const TEXTS: &[(&str, &str)] = &[
         include_str!("../../msg/msg/DecisionState.msg"),
     ),
     (
+        "std_msgs/msg/String",
+        include_str!("schemas/std_msgs/msg/String.msg"),
+    ),
+    (
         "builtin_interfaces/msg/Time",
         include_str!("schemas/builtin_interfaces/msg/Time.msg"),
     ),
