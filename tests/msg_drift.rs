@@ -14,7 +14,13 @@ fn registry() -> Registry {
     }
     trace!(
         Illuminance,
-        Detection2DArray, Touch, AgendaEvent, ActionCommand, DecisionState, DiagnosticArray
+        StringMsg,
+        Detection2DArray,
+        Touch,
+        AgendaEvent,
+        ActionCommand,
+        DecisionState,
+        DiagnosticArray
     );
     t.registry().unwrap()
 }

@@ -45,8 +45,9 @@ impl Header {
     }
 }
 
-/// `std_msgs/msg/String`.
+/// `std_msgs/msg/String` (named so by serde, as the message is).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename = "String")]
 pub struct StringMsg {
     pub data: String,
 }
