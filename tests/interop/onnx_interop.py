@@ -3,8 +3,11 @@
 1. Every policy file given passes onnx.checker.check_model, and ONNX Runtime
    computes the same action values as tract (`mini-decision policy inspect
    --json`) on the probe states.
-2. A policy built with the `onnx` package under the contract, as PyTorch's
-   exporter would write it (MatMul + Add, opset 17), loads in `policy inspect`.
+2. A policy built by hand with the `onnx` package under the contract (MatMul +
+   Add + Relu, opset 17: a graph of other ops than our exporter's Gemm) loads
+   in `policy inspect`. What torch.onnx.export really writes (Gemm, and
+   intermediate shapes with a symbolic batch) is covered by tests/onnx.rs and
+   python/examples/train_dqn.py.
 3. Malformed files are refused with a clear message and a non-zero exit.
 
 Usage: python onnx_interop.py BINARY POLICY.onnx [POLICY.onnx ...]
@@ -45,7 +48,7 @@ def check_against_ort(binary, path):
 
 
 def mlp(width=11, outputs=10, contract=CONTRACT, output_name="action_values"):
-    """A two-layer MLP as torch.onnx.export writes one: MatMul + Add + Relu."""
+    """A two-layer MLP of MatMul + Add + Relu, as other exporters write one."""
     rng = np.random.default_rng(0)
     w1 = numpy_helper.from_array(rng.normal(size=(width, 16)).astype(np.float32) * 0.1, "w1")
     b1 = numpy_helper.from_array(np.zeros(16, np.float32), "b1")
