@@ -27,6 +27,10 @@ fn temp_dir(tag: &str) -> PathBuf {
 fn config(dir: &Path) -> NodeConfig {
     NodeConfig {
         tick_period_s: 0.1,
+        // A loaded test machine can deschedule a tick for milliseconds; the
+        // deadline's own behaviour is tested in tests/decision.rs, and these
+        // tests must not depend on the scheduler.
+        inference_deadline_ms: 1000.0,
         state_file: dir.join("state.json").display().to_string(),
         models_dir: dir.join("models").display().to_string(),
         ..NodeConfig::default()
