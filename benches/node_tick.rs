@@ -84,7 +84,7 @@ fn per_tick() {
     for k in 0..TICKS {
         let now = k as i64 * S / 2;
         for i in inputs(k, now) {
-            let _ = lp.inputs.receive(now, i);
+            let _ = lp.inputs.receive(now, &i);
         }
         let t0 = Instant::now();
         let out = lp.tick(now);

@@ -175,12 +175,12 @@ fn bad_messages_are_dropped_counted_and_the_tick_goes_on() {
         Rejection::FutureStamp,
     ];
     for (input, why) in bad.drain(..).zip(expected) {
-        assert_eq!(l.inputs.receive(now, input), Err(why));
+        assert_eq!(l.inputs.receive(now, &input), Err(why));
     }
     // Out of order: an older stamp after a newer one on the same stream.
-    assert_eq!(l.inputs.receive(now, lux(200.0, now)), Ok(()));
+    assert_eq!(l.inputs.receive(now, &lux(200.0, now)), Ok(()));
     assert_eq!(
-        l.inputs.receive(now, lux(200.0, now - S)),
+        l.inputs.receive(now, &lux(200.0, now - S)),
         Err(Rejection::OutOfOrder)
     );
     l.inputs.undecodable();
@@ -197,7 +197,7 @@ fn a_flood_of_agenda_events_is_capped() {
     let cap = InputConfig::default().agenda_queue_max;
     let mut refused = 0;
     for _ in 0..cap + 10 {
-        if l.inputs.receive(0, agenda(1, 2)) == Err(Rejection::QueueFull) {
+        if l.inputs.receive(0, &agenda(1, 2)) == Err(Rejection::QueueFull) {
             refused += 1;
         }
     }
@@ -211,8 +211,8 @@ fn faces_time_out_and_light_goes_stale_but_is_kept() {
     let m = model();
     let mut l = looped(prefers(Action::Wait));
     l.tick(0);
-    l.inputs.receive(0, lux(400.0, 0)).unwrap();
-    l.inputs.receive(0, faces(0.9, 0)).unwrap();
+    l.inputs.receive(0, &lux(400.0, 0)).unwrap();
+    l.inputs.receive(0, &faces(0.9, 0)).unwrap();
     let out = l.tick(S / 2);
     assert!(!out.state.face_stale && !out.state.light_stale);
     assert_eq!(out.state.light, 80.0, "400 lux of a 500 lux full scale");
@@ -250,7 +250,7 @@ fn a_touch_during_request_affect_is_the_affect() {
     inputs
         .receive(
             0,
-            Input::Touch(msg::Touch {
+            &Input::Touch(msg::Touch {
                 sensor: msg::Touch::SENSOR_BELLY,
                 pressed: true,
                 ..Default::default()
@@ -278,8 +278,8 @@ fn a_touch_during_request_affect_is_the_affect() {
 #[test]
 fn agenda_events_wait_while_one_is_pending() {
     let mut l = looped(prefers(Action::Wait));
-    l.inputs.receive(0, agenda(1, 3)).unwrap();
-    l.inputs.receive(0, agenda(2, 1)).unwrap();
+    l.inputs.receive(0, &agenda(1, 3)).unwrap();
+    l.inputs.receive(0, &agenda(2, 1)).unwrap();
     l.tick(0);
     let out = l.tick(S / 2);
     assert_eq!((out.state.agenda_kind, out.state.agenda_priority), (1, 3));
@@ -318,17 +318,17 @@ fn the_same_messages_give_the_same_decisions() {
             let now = k * S / 2;
             if k % 3 == 0 {
                 l.inputs
-                    .receive(now, faces(if k % 60 < 30 { 0.9 } else { 0.1 }, now))
+                    .receive(now, &faces(if k % 60 < 30 { 0.9 } else { 0.1 }, now))
                     .ok();
             }
             if k % 10 == 0 {
                 l.inputs
-                    .receive(now, lux(if k % 200 < 100 { 300.0 } else { 10.0 }, now))
+                    .receive(now, &lux(if k % 200 < 100 { 300.0 } else { 10.0 }, now))
                     .ok();
             }
             if k % 50 == 0 {
                 l.inputs
-                    .receive(now, agenda(1 + (k as u8 / 50) % 2, 2))
+                    .receive(now, &agenda(1 + (k as u8 / 50) % 2, 2))
                     .ok();
             }
             outs.push(l.tick(now));
@@ -349,8 +349,8 @@ fn the_state_survives_a_restart() {
     let dir = std::env::temp_dir().join(format!("mini-decision-state-{}", std::process::id()));
     let path = dir.join("state.json");
     let mut l = looped(prefers(Action::Talk));
-    l.inputs.receive(0, agenda(2, 3)).unwrap();
-    l.inputs.receive(0, agenda(1, 1)).unwrap();
+    l.inputs.receive(0, &agenda(2, 3)).unwrap();
+    l.inputs.receive(0, &agenda(1, 1)).unwrap();
     for k in 0..50 {
         l.tick(k * S / 2);
     }

@@ -115,7 +115,7 @@ pub fn replay_with_shadow(
             summary.messages += 1;
             match &m.input {
                 Some(input) => {
-                    let _ = lp.inputs.receive(m.log_ns, input.clone());
+                    let _ = lp.inputs.receive(m.log_ns, input);
                 }
                 None => {
                     summary.undecodable += 1;

@@ -88,7 +88,7 @@ pub fn synth<W: Write + Seek>(
             Input::Touch(m) => w.write(topic, t, t, m)?,
             Input::Agenda(m) => w.write(topic, t, t, m)?,
         }
-        let _ = brain.inputs.receive(t, input);
+        let _ = brain.inputs.receive(t, &input);
         Ok(())
     };
     for k in 0..ticks {

@@ -188,7 +188,7 @@ impl Inputs {
 
     /// Checks one message received at `now_ns` and keeps it, or says why not
     /// (and counts the reason).
-    pub fn receive(&mut self, now_ns: i64, input: Input) -> Result<(), Rejection> {
+    pub fn receive(&mut self, now_ns: i64, input: &Input) -> Result<(), Rejection> {
         let r = self.check_and_keep(now_ns, input);
         match r {
             Ok(()) => self.accepted += 1,
@@ -223,7 +223,7 @@ impl Inputs {
         Ok(())
     }
 
-    fn check_and_keep(&mut self, now_ns: i64, input: Input) -> Result<(), Rejection> {
+    fn check_and_keep(&mut self, now_ns: i64, input: &Input) -> Result<(), Rejection> {
         match input {
             Input::Faces(m) => {
                 self.check_stamp(0, now_ns, &m.header)?;
@@ -258,7 +258,7 @@ impl Inputs {
                 let queued = QueuedEvent {
                     kind: m.kind,
                     priority: m.priority,
-                    id: m.id,
+                    id: m.id.clone(),
                 };
                 if queued.event().is_none() {
                     return Err(Rejection::UnknownConstant);

@@ -531,7 +531,7 @@ fn receive<E: std::fmt::Debug>(
                     tracing::error!("recording: {e}");
                 }
             }
-            if let Err(why) = lp.inputs.receive(now, input) {
+            if let Err(why) = lp.inputs.receive(now, &input) {
                 tracing::debug!("input dropped: {why:?}");
             }
         }
