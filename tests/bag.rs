@@ -232,7 +232,7 @@ fn the_recorder_rotates_and_every_file_is_a_complete_bag() {
         r.write("/mini/light", k + 1, k + 1, &m).unwrap();
         // The next file starts from the state after this "tick".
         state.tick = 10 * (k as u64 + 1);
-        r.set_state(&state);
+        r.set_state(state.clone());
     }
     let files = r.finish().unwrap();
     assert_eq!(files.len(), 3);

@@ -64,7 +64,11 @@ fn states() -> Vec<[f32; OBS_SIZE]> {
 
 #[test]
 fn tract_matches_the_trainer_for_every_head() {
-    for algo in Algo::VALUE {
+    for algo in Algo::ALL {
+        // The value-based heads; PPO's and SAC's actors are tested below.
+        if algo.preset().into_value().is_none() {
+            continue;
+        }
         let l = learner(algo);
         let policy = OnnxPolicy::from_bytes(&export(&l), algo.name()).unwrap();
         let mut worst = 0.0f32;

@@ -34,8 +34,9 @@ pub struct Recorder {
     bytes: u64,
     last_flush: Instant,
     part: u32,
-    /// The state the next file starts from, as JSON.
-    start: String,
+    /// The state the next file starts from (serialised only when a file
+    /// opens, not on every tick).
+    start: SavedState,
     /// Files finished so far, and the one being written.
     pub files: Vec<PathBuf>,
 }
@@ -55,10 +56,9 @@ impl Recorder {
             bytes: 0,
             last_flush: Instant::now(),
             part: 0,
-            start: String::new(),
+            start: start.clone(),
             files: Vec::new(),
         };
-        r.set_state(start);
         r.open()?;
         Ok(r)
     }
@@ -76,7 +76,7 @@ impl Recorder {
         w.declare_start(&self.topics.state)?;
         let now = crate::ros::node::now_ns();
         let start = StringMsg {
-            data: self.start.clone(),
+            data: serde_json::to_string(&self.start).expect("a saved state serialises"),
         };
         w.write(&start_state_topic(&self.topics.state), now, now, &start)?;
         self.out = Some(w);
@@ -87,8 +87,8 @@ impl Recorder {
     }
 
     /// The loop's state after a tick: where a file opened next starts.
-    pub fn set_state(&mut self, state: &SavedState) {
-        self.start = serde_json::to_string(state).expect("a saved state serialises");
+    pub fn set_state(&mut self, state: SavedState) {
+        self.start = state;
     }
 
     /// Records one message on `topic` (received, or published, at `log_ns`).

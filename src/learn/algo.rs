@@ -31,16 +31,6 @@ impl Algo {
         Algo::Rainbow,
     ];
 
-    /// The value-based ones, which share one learner.
-    pub const VALUE: [Algo; 6] = [
-        Algo::Dqn,
-        Algo::Ddqn,
-        Algo::DuelDqn,
-        Algo::DuelDdqn,
-        Algo::C51,
-        Algo::Rainbow,
-    ];
-
     pub fn name(self) -> &'static str {
         match self {
             Algo::Dqn => "dqn",

@@ -445,7 +445,7 @@ pub async fn run(
                         .as_ref()
                         .map_or(Ok(()), |c| r.write(&topics.action, tick_ns, tick_ns, c))
                         .and_then(|()| r.write(&topics.state, tick_ns, tick_ns, &tick.state));
-                    r.set_state(&lp.snapshot(&model_hash));
+                    r.set_state(lp.snapshot(&model_hash));
                     if let Err(e) = written {
                         say(LogLevel::Error, &format!("recording: {e}"));
                     }
