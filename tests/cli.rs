@@ -68,6 +68,21 @@ fn json_output_has_the_documented_keys() {
         .sum::<f64>()
         / 3.0;
     assert!((mean["steps"].as_f64().unwrap() - steps).abs() < 1e-9);
+    // What produced them, so a file of it can be checked (compare's baselines).
+    assert_eq!(v["seed"], 4);
+    assert_eq!(v["max_steps"], 200);
+    assert_eq!(v["init"], "random");
+    assert!(
+        v["policy"].as_str().unwrap().contains("rainbow"),
+        "{}",
+        v["policy"]
+    );
+    let model = mini_decision::model::Model::default();
+    assert_eq!(v["model_config_sha256"], model.config_sha256());
+    let sim = mini_decision::world::SimConfig::default();
+    assert_eq!(v["sim_config_sha256"], sim.sha256());
+    let survived = episodes.iter().filter(|e| e["end"] == "survived").count();
+    assert_eq!(v["survived"], survived);
 }
 
 #[test]
@@ -82,7 +97,14 @@ fn same_arguments_same_output() {
         "9",
         "--json",
     ];
-    assert_eq!(run(&args).stdout, run(&args).stdout);
+    // Everything but the wall time.
+    let parsed = || {
+        let mut v: serde_json::Value = serde_json::from_slice(&run(&args).stdout).unwrap();
+        assert!(v["wall_s"].as_f64().unwrap() >= 0.0);
+        v.as_object_mut().unwrap().remove("wall_s");
+        v
+    };
+    assert_eq!(parsed(), parsed());
 }
 
 #[test]

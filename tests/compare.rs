@@ -104,6 +104,32 @@ fn write_run(sweep: &Sweep, out: &Path, algo: Algo, seed: u64, rewards: &[f64], 
     .unwrap();
 }
 
+/// Writes `OUT/baselines/<name>.json` as `sim --json` would, with the given
+/// rewards (steps 3000, physiological 90 + reward / 10).
+fn write_baseline(sweep: &Sweep, out: &Path, name: &str, rewards: &[f64], max_steps: u32) {
+    let episodes: Vec<Value> = rewards
+        .iter()
+        .map(|r| {
+            serde_json::json!({
+                "reward": r, "steps": 3000, "physiological_wellbeing": 90.0 + r / 10.0,
+                "social_wellbeing": 100.0, "social_reward": 5.0, "end": "survived"
+            })
+        })
+        .collect();
+    let file = serde_json::json!({
+        "policy": name, "seed": 0, "init": "random", "max_steps": max_steps,
+        "model_config_sha256": sweep.model_config_sha256,
+        "sim_config_sha256": sweep.sim_config_sha256,
+        "wall_s": 3.5, "survived": rewards.len(), "episodes": episodes, "mean": {}
+    });
+    std::fs::create_dir_all(out.join("baselines")).unwrap();
+    std::fs::write(
+        out.join("baselines").join(format!("{name}.json")),
+        file.to_string(),
+    )
+    .unwrap();
+}
+
 fn ramp(offset: f64) -> Vec<f64> {
     (1..=12).map(|t| f64::from(t) + offset).collect()
 }
@@ -180,6 +206,80 @@ fn aggregate_only_gives_hand_checked_numbers() {
     ] {
         assert!(dir.join(f).is_file(), "{f}");
     }
+    assert!(
+        !table.contains("planner"),
+        "no baselines, no column: {table}"
+    );
+}
+
+#[test]
+fn baselines_are_summarised_over_episodes_and_checked_against_the_sweep() {
+    let dir = scratch("compare-baselines");
+    let sw = sweep(&[Algo::Dqn], 2, 12);
+    sw.save(&dir).unwrap();
+    write_run(&sw, &dir, Algo::Dqn, 0, &ramp(0.0), 10.0);
+    write_run(&sw, &dir, Algo::Dqn, 1, &ramp(10.0), 30.0);
+    // The planner: 10 and 30, six times each (mean 20); the heuristic: 16.
+    let planner: Vec<f64> = (0..12)
+        .map(|i| if i % 2 == 0 { 10.0 } else { 30.0 })
+        .collect();
+    write_baseline(&sw, &dir, "planner", &planner, 3000);
+    write_baseline(&sw, &dir, "heuristic", &[16.0; 12], 3000);
+    let dir_s = dir.to_str().unwrap();
+    let table = String::from_utf8(ok(bin(&["compare", "--aggregate-only", dir_s])).stdout).unwrap();
+
+    let r = results(&dir);
+    // DQN's last-10 reward 12.5 against the planner's 20.
+    close(&algo_result(&r, "dqn")["reward_fraction_of_planner"], 0.625);
+    let b = r["baselines"].as_array().unwrap();
+    assert_eq!(b.len(), 2);
+    assert_eq!(b[0]["baseline"], "heuristic");
+    let p = &b[1];
+    assert_eq!(p["baseline"], "planner");
+    assert_eq!(p["episodes"], 12);
+    close(&p["over_episodes"]["reward"]["mean"], 20.0);
+    // Sample std of six 10s and six 30s: sqrt(12 * 100 / 11).
+    close(
+        &p["over_episodes"]["reward"]["std"],
+        (1200.0f64 / 11.0).sqrt(),
+    );
+    close(&p["over_episodes"]["physiological_wellbeing"]["mean"], 92.0);
+    assert!(table.contains("| 62.5% |"), "{table}");
+    assert!(
+        table.contains("| planner | 12 | 20.0 ± 10.4 | 3000.0 ± 0.0 | 92.00 ± 1.04 |"),
+        "{table}"
+    );
+    assert!(table.contains("| heuristic | 12 | 16.0 ± 0.0 |"), "{table}");
+
+    // A baseline of another sweep (other max_steps), or half written, is
+    // named and nothing is aggregated.
+    write_baseline(&sw, &dir, "planner", &planner, 50);
+    let o = bin(&["compare", "--aggregate-only", dir_s]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("planner.json: max_steps is 50, the sweep's is 3000"),
+        "{}",
+        stderr(&o)
+    );
+    let path = dir.join("baselines/planner.json");
+    write_baseline(&sw, &dir, "planner", &planner, 3000);
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, &text[..text.len() / 2]).unwrap();
+    let o = bin(&["compare", "--aggregate-only", dir_s]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("not a whole `sim --json` output"),
+        "{}",
+        stderr(&o)
+    );
+    // Fewer episodes than the sweep trains.
+    write_baseline(&sw, &dir, "planner", &planner[..11], 3000);
+    let o = bin(&["compare", "--aggregate-only", dir_s]);
+    assert!(
+        stderr(&o).contains("the episode count is 11, the sweep's is 12"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -404,6 +504,30 @@ fn reduced_compare_end_to_end_resumes_and_is_independent_of_jobs() {
     assert_eq!(r["algorithms"][1]["algorithm"], "ddqn");
     assert_eq!(r["algorithms"][0]["runs"], 2);
     assert_eq!(r["invocation"]["trained_runs"], 4);
+    // The baselines, played over the sweep's 3 episodes by `sim` itself.
+    let b = r["baselines"].as_array().unwrap();
+    assert_eq!(
+        b.iter()
+            .map(|b| b["baseline"].as_str().unwrap())
+            .collect::<Vec<_>>(),
+        ["heuristic", "planner"]
+    );
+    let sim = ok(bin(&[
+        "sim",
+        "--baseline",
+        "planner",
+        "--episodes",
+        "3",
+        "--max-steps",
+        "50",
+        "--json",
+    ]));
+    let sim: Value = serde_json::from_slice(&sim.stdout).unwrap();
+    let planner_file = out.join("baselines/planner.json");
+    let played: Value =
+        serde_json::from_str(&std::fs::read_to_string(&planner_file).unwrap()).unwrap();
+    assert_eq!(played["episodes"], sim["episodes"]);
+    assert!(r["algorithms"][0]["reward_fraction_of_planner"].is_f64());
 
     // Run for run, the metrics equal those of `train` alone.
     let alone = root.join("alone");
@@ -433,9 +557,20 @@ fn reduced_compare_end_to_end_resumes_and_is_independent_of_jobs() {
     assert!(e.contains("4 of 4 runs already finished"), "{e}");
     assert!(!e.contains("] dqn seed"), "{e}");
     assert_eq!(std::fs::metadata(&log).unwrap().modified().unwrap(), mtime);
+    assert!(!e.contains("baseline planner"), "{e}");
     let again_r = results(&out);
     // Nothing retrained: the same numbers, wall times (from summary.json) included.
     assert_eq!(again_r["algorithms"], r["algorithms"]);
+    assert_eq!(again_r["baselines"], r["baselines"]);
+
+    // A half-written baseline is moved aside and played again, to the same episodes.
+    let text = std::fs::read_to_string(&planner_file).unwrap();
+    std::fs::write(&planner_file, &text[..100]).unwrap();
+    let e = stderr(&ok(run(args(out_s, "2"))));
+    assert!(e.contains("aside/planner.json.1"), "{e}");
+    let replayed: Value =
+        serde_json::from_str(&std::fs::read_to_string(&planner_file).unwrap()).unwrap();
+    assert_eq!(replayed["episodes"], played["episodes"]);
 
     // A half-written run is moved aside and redone, to the same metrics.
     let before = metrics_without_wall(&out.join("dqn/seed-1"));
@@ -481,8 +616,9 @@ fn reduced_compare_end_to_end_resumes_and_is_independent_of_jobs() {
         stderr(&o)
     );
 
-    // --plan lists the train lines of what is left.
+    // --plan lists the train and sim lines of what is left.
     std::fs::remove_dir_all(out.join("ddqn/seed-0")).unwrap();
+    std::fs::remove_file(out.join("baselines/heuristic.json")).unwrap();
     ok(bin(&[
         "compare",
         "--algos",
@@ -501,8 +637,10 @@ fn reduced_compare_end_to_end_resumes_and_is_independent_of_jobs() {
     assert_eq!(
         plan.trim(),
         format!(
-            "mini-decision train --algo ddqn --seed 0 --episodes 3 --max-steps 50 --out {}",
-            out.join("ddqn").join("seed-0").display()
+            "mini-decision train --algo ddqn --seed 0 --episodes 3 --max-steps 50 --out {}\n\
+             mini-decision sim --baseline heuristic --episodes 3 --max-steps 50 --seed 0 --json > {}",
+            out.join("ddqn").join("seed-0").display(),
+            out.join("baselines").join("heuristic.json").display()
         )
     );
 }

@@ -96,7 +96,8 @@ def test_intermediate_shapes_as_exporters_write_them_are_accepted(policy, tmp_pa
         for p in (policy, hinted)
     ]
     assert all(o.returncode == 0 for o in outs), [o.stderr for o in outs]
-    assert json.loads(outs[0].stdout) == json.loads(outs[1].stdout)
+    # The episodes, not the wall time or the file name.
+    assert json.loads(outs[0].stdout)["episodes"] == json.loads(outs[1].stdout)["episodes"]
 
 
 def test_sim_plays_the_same_episodes_as_python(policy):

@@ -10,13 +10,14 @@ use super::{ModelArgs, SimWorldArgs};
 use anyhow::{Context, Result, bail, ensure};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use mini_decision::compare::baselines;
 use mini_decision::compare::report::Report;
 use mini_decision::compare::runs::{RunState, Sweep, check_run};
 use mini_decision::compare::{AlgoStats, aggregate};
 use mini_decision::env::DEFAULT_MAX_STEPS;
 use mini_decision::learn::algo::Algo;
-use mini_decision::learn::run::RunSpec;
-use sha2::{Digest, Sha256};
+use mini_decision::learn::run::{RunSpec, write_atomic};
+use mini_decision::policy::Baseline;
 use std::collections::VecDeque;
 use std::fs::{self, File};
 use std::path::{Path, PathBuf};
@@ -60,6 +61,11 @@ pub struct CompareArgs {
     /// finished and list the others, instead of failing.
     #[arg(long, requires = "aggregate_only")]
     partial: bool,
+    /// Reference policies played over the sweep's episodes (seeds 0, 1, ...)
+    /// and drawn beside the algorithms: a comma-separated list of `sim`
+    /// baselines, or `none`. Each is OUT/baselines/<name>.json, kept once made.
+    #[arg(long, default_value = baselines::DEFAULT, conflicts_with = "aggregate_only")]
+    baselines: String,
     /// TrueType font for the figures (default: $MINI_DECISION_FONT, then
     /// DejaVu Sans or similar from the system).
     #[arg(long, value_name = "FILE")]
@@ -87,12 +93,20 @@ fn parse_algos(s: &str) -> Result<Vec<Algo>> {
         .collect())
 }
 
-fn sha256_json(value: &impl serde::Serialize) -> String {
-    let bytes = serde_json::to_vec(value).expect("configuration serialises");
-    Sha256::digest(&bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
+/// `none` or a list of `sim` baselines, deduplicated, in the order given.
+fn parse_baselines(s: &str) -> Result<Vec<String>> {
+    if s.trim() == "none" {
+        return Ok(Vec::new());
+    }
+    let mut chosen: Vec<String> = Vec::new();
+    for name in s.split(',').map(str::trim).filter(|n| !n.is_empty()) {
+        name.parse::<Baseline>()
+            .with_context(|| format!("--baselines: {name}"))?;
+        if !chosen.iter().any(|c| c == name) {
+            chosen.push(name.to_string());
+        }
+    }
+    Ok(chosen)
 }
 
 pub fn run(args: &CompareArgs) -> Result<()> {
@@ -110,6 +124,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     ensure!(args.episodes >= 1, "--episodes must be at least 1");
     ensure!(args.max_steps >= 1, "--max-steps must be at least 1");
     ensure!(args.jobs >= 1, "--jobs must be at least 1");
+    let wanted_baselines = parse_baselines(&args.baselines)?;
     let model = args.model.load()?;
     let sim = args.world.load(&model)?;
     let sweep = Sweep {
@@ -118,7 +133,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         episodes: args.episodes,
         max_steps: args.max_steps,
         model_config_sha256: model.config_sha256().to_string(),
-        sim_config_sha256: sha256_json(&sim),
+        sim_config_sha256: sim.sha256(),
     };
     match Sweep::load(out)? {
         Some(there) => there.ensure_same(&sweep, out)?,
@@ -150,8 +165,29 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             }
         }
     }
+    let mut baselines_due = Vec::new();
+    for name in &wanted_baselines {
+        let file = baselines::path(out, name);
+        match baselines::read(&sweep, &file) {
+            Ok(Some(_)) => {}
+            Ok(None) => baselines_due.push(name.clone()),
+            Err(why) => {
+                if args.plan {
+                    eprintln!("{}: {why:#}", file.display());
+                } else {
+                    let aside = move_file_aside(out, &file)?;
+                    eprintln!(
+                        "{}: {why:#}; moved to {} and playing it again",
+                        file.display(),
+                        aside.display()
+                    );
+                }
+                baselines_due.push(name.clone());
+            }
+        }
+    }
     if args.plan {
-        return write_plan(out, &pending, args, done);
+        return write_plan(out, &pending, &baselines_due, &sweep, args, done);
     }
     let total = done + pending.len();
     if done > 0 {
@@ -162,13 +198,22 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             args.jobs
         );
     }
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
     let trained = pending.len();
     let start = Instant::now();
-    let outcome = run_all(pending, args, out, &sweep, done, total)?;
+    let mut outcome = run_all(pending, args, out, &sweep, done, total, &stop)?;
     let wall = start.elapsed().as_secs_f64();
+    if outcome.failed.is_empty() && outcome.left == 0 {
+        play_baselines(&baselines_due, args, out, &sweep, &stop, &mut outcome)?;
+    } else {
+        outcome.left += baselines_due.len();
+    }
     if !outcome.failed.is_empty() || outcome.left > 0 {
         let mut msg = format!(
-            "the sweep in {} is not finished: {} runs left",
+            "the sweep in {} is not finished: {} runs or baselines left",
             out.display(),
             outcome.left + outcome.failed.len()
         );
@@ -179,6 +224,91 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         bail!(msg);
     }
     aggregate_dir(&sweep, out, args, Some((wall, trained, args.jobs)))
+}
+
+/// Renames a baseline file that is not one of this sweep out of the way.
+fn move_file_aside(out: &Path, file: &Path) -> Result<PathBuf> {
+    let aside_root = out.join("aside");
+    fs::create_dir_all(&aside_root)
+        .with_context(|| format!("creating {}", aside_root.display()))?;
+    let base = file
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or("baseline.json");
+    let aside = (1..)
+        .map(|n| aside_root.join(format!("{base}.{n}")))
+        .find(|p| !p.exists())
+        .expect("a free name");
+    fs::rename(file, &aside)
+        .with_context(|| format!("moving {} to {}", file.display(), aside.display()))?;
+    Ok(aside)
+}
+
+/// Plays each baseline in turn (the planner uses every core itself), its
+/// `sim --json` output written to a temporary name and renamed when whole.
+fn play_baselines(
+    names: &[String],
+    args: &CompareArgs,
+    out: &Path,
+    sweep: &Sweep,
+    stop: &AtomicBool,
+    outcome: &mut Outcome,
+) -> Result<()> {
+    let exe = std::env::current_exe().context("finding this program to run `sim`")?;
+    let dir = out.join(baselines::DIR);
+    fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let logs = out.join("logs");
+    fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
+    for (i, name) in names.iter().enumerate() {
+        if stop.load(Ordering::Relaxed) {
+            outcome.left += names.len() - i;
+            break;
+        }
+        let file = baselines::path(out, name);
+        let part = file.with_extension("json.part");
+        let log = logs.join(format!("baseline-{}.log", baselines::file_stem(name)));
+        eprintln!(
+            "baseline {name}: {} episodes (log: {})",
+            sweep.episodes,
+            log.display()
+        );
+        let started = Instant::now();
+        let status = Command::new(&exe)
+            .args(baselines::sim_args(sweep, name))
+            .args(config_args(args))
+            .stdin(Stdio::null())
+            .stdout(File::create(&part).with_context(|| format!("creating {}", part.display()))?)
+            .stderr(File::create(&log).with_context(|| format!("creating {}", log.display()))?)
+            .status()
+            .with_context(|| format!("starting {}", exe.display()))?;
+        if !status.success() {
+            let line = format!(
+                "baseline {name}: sim exited with {status} (log: {})",
+                log.display()
+            );
+            eprintln!("{line}");
+            if stop.load(Ordering::Relaxed) {
+                outcome.left += 1;
+            } else {
+                outcome.failed.push(line);
+            }
+            continue;
+        }
+        fs::rename(&part, &file)
+            .with_context(|| format!("moving {} to {}", part.display(), file.display()))?;
+        match baselines::read(sweep, &file)? {
+            Some(b) => eprintln!(
+                "baseline {name}: {} episodes in {:.1} s, reward {:.1}, survived {}/{}",
+                b.episodes.len(),
+                started.elapsed().as_secs_f64(),
+                b.stats(mini_decision::compare::Metric::Reward).mean,
+                b.survived,
+                b.episodes.len()
+            ),
+            None => bail!("{} vanished", file.display()),
+        }
+    }
+    Ok(())
 }
 
 /// Renames an unfinished run directory out of the sweep's way, keeping it.
@@ -211,6 +341,13 @@ fn train_args(spec: &RunSpec, args: &CompareArgs) -> Vec<String> {
         "--out".into(),
         spec.out.display().to_string(),
     ];
+    a.extend(config_args(args));
+    a
+}
+
+/// `--model-config`/`--sim-config`, passed on to every child.
+fn config_args(args: &CompareArgs) -> Vec<String> {
+    let mut a = Vec::new();
     if let Some(p) = &args.model.model_config {
         a.extend(["--model-config".into(), p.display().to_string()]);
     }
@@ -223,20 +360,38 @@ fn train_args(spec: &RunSpec, args: &CompareArgs) -> Vec<String> {
 fn write_plan(
     out: &Path,
     pending: &VecDeque<RunSpec>,
+    baselines_due: &[String],
+    sweep: &Sweep,
     args: &CompareArgs,
     done: usize,
 ) -> Result<()> {
-    let lines: String = pending
+    let mut lines: String = pending
         .iter()
         .map(|spec| format!("mini-decision {}\n", train_args(spec, args).join(" ")))
         .collect();
+    if !baselines_due.is_empty() {
+        let dir = out.join(baselines::DIR);
+        fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    for name in baselines_due {
+        // Straight to the final name: a killed job leaves a file that does
+        // not parse, which aggregation reports and `compare` plays again.
+        let mut a = baselines::sim_args(sweep, name);
+        a.extend(config_args(args));
+        lines.push_str(&format!(
+            "mini-decision {} > {}\n",
+            a.join(" "),
+            baselines::path(out, name).display()
+        ));
+    }
     let path = out.join("commands.txt");
-    mini_decision::learn::run::write_atomic(&path, lines.as_bytes())?;
+    write_atomic(&path, lines.as_bytes())?;
     println!(
-        "{}: {} train commands ({done} runs already finished); afterwards: \
+        "{}: {} train and {} baseline commands ({done} runs already finished); afterwards: \
          mini-decision compare --aggregate-only {}",
         path.display(),
         pending.len(),
+        baselines_due.len(),
         out.display()
     );
     Ok(())
@@ -263,11 +418,8 @@ fn run_all(
     sweep: &Sweep,
     mut done: usize,
     total: usize,
+    stop: &AtomicBool,
 ) -> Result<Outcome> {
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
-        .context("installing the Ctrl-C handler")?;
     let exe = std::env::current_exe().context("finding this program to run `train`")?;
     let logs = out.join("logs");
     fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
@@ -413,23 +565,36 @@ fn aggregate_dir(
             problems.extend(bad);
         }
     }
+    let baselines::Found {
+        good: baseline_data,
+        bad: bad_baselines,
+    } = baselines::read_all(sweep, out)?;
+    for (file, why) in &bad_baselines {
+        problems.push(format!("{}: {why}", file.display()));
+    }
     if !problems.is_empty() {
         let listing = problems.join("\n  ");
         if !args.partial || stats.is_empty() {
             bail!(
-                "{} of the sweep's runs are not finished; nothing aggregated:\n  {listing}\n\
-                 (`compare` with the sweep's parameters trains them; `--partial` aggregates \
-                 the complete algorithms only)",
+                "{} of the sweep's runs and baselines are not finished or not of this sweep; \
+                 nothing aggregated:\n  {listing}\n\
+                 (`compare` with the sweep's parameters trains or plays them; `--partial` \
+                 aggregates the complete algorithms and baselines only)",
                 problems.len()
             );
         }
+        let names: Vec<String> = left_out
+            .iter()
+            .map(|(a, _)| a.name().to_string())
+            .chain(
+                bad_baselines
+                    .iter()
+                    .map(|(f, _)| format!("baseline {}", f.display())),
+            )
+            .collect();
         eprintln!(
-            "WARNING: left out {} (not every run finished or of this sweep):\n  {listing}",
-            left_out
-                .iter()
-                .map(|(a, _)| a.name())
-                .collect::<Vec<_>>()
-                .join(", ")
+            "WARNING: left out {} (not finished or not of this sweep):\n  {listing}",
+            names.join(", ")
         );
     }
     let report = Report {
@@ -437,6 +602,7 @@ fn aggregate_dir(
         out,
         stats,
         left_out,
+        baselines: baseline_data,
         trained,
     };
     report.write(args.font.as_deref())?;

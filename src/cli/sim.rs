@@ -11,6 +11,7 @@ use mini_decision::policy::{Agent, Baseline, Planner, PlannerConfig};
 use mini_decision::world::sim::Init;
 use serde::Serialize;
 use std::path::PathBuf;
+use std::time::Instant;
 
 #[derive(Args)]
 pub struct SimArgs {
@@ -61,8 +62,18 @@ fn parse_baseline(s: &str) -> Result<Baseline, String> {
         .map_err(|e: mini_decision::policy::BaselineError| e.to_string())
 }
 
+/// `--json`: the episodes and what produced them, so that a file of it can
+/// be checked against a sweep (`compare` reads these as its baselines).
 #[derive(Serialize)]
 struct Report<'a> {
+    policy: String,
+    seed: u64,
+    init: &'static str,
+    max_steps: u32,
+    model_config_sha256: &'a str,
+    sim_config_sha256: String,
+    wall_s: f64,
+    survived: usize,
     episodes: &'a [EpisodeSummary],
     mean: MeanSummary,
 }
@@ -106,6 +117,9 @@ pub fn run(args: &SimArgs) -> Result<()> {
         max_steps: args.max_steps,
         init,
     };
+    let model_sha = model.config_sha256().to_string();
+    let sim_sha = sim.sha256();
+    let start = Instant::now();
     let mut env = Env::new(model, sim, options);
     let json = args.json;
     let episodes = run_episodes(
@@ -129,17 +143,27 @@ pub fn run(args: &SimArgs) -> Result<()> {
             }
         },
     );
+    let wall_s = start.elapsed().as_secs_f64();
     let mean = MeanSummary::of(&episodes).expect("at least one episode");
+    let survived = episodes.iter().filter(|e| e.end == End::Survived).count();
     if json {
-        println!(
-            "{}",
-            serde_json::to_string(&Report {
-                episodes: &episodes,
-                mean
-            })?
-        );
+        let report = Report {
+            policy: policy.label(),
+            seed: args.seed,
+            init: match args.init {
+                InitArg::Random => "random",
+                InitArg::Ideal => "ideal",
+            },
+            max_steps: args.max_steps,
+            model_config_sha256: &model_sha,
+            sim_config_sha256: sim_sha,
+            wall_s,
+            survived,
+            episodes: &episodes,
+            mean,
+        };
+        println!("{}", serde_json::to_string(&report)?);
     } else {
-        let survived = episodes.iter().filter(|e| e.end == End::Survived).count();
         println!(
             "{} over {} episodes: reward {:.2}  steps {:.1}  physiological {:.2}  social {:.2} (reward {:.1})  survived {}/{}",
             policy.label(),

@@ -1,9 +1,10 @@
 //! The article's comparison (Section V, Figures 5-8): many training runs per
 //! algorithm, aggregated into smoothed per-episode curves and end-of-training
 //! numbers. This module is the arithmetic only; [`runs`] reads and checks run
-//! directories, [`plot`] draws the figures, [`report`] writes the table and
-//! the JSON.
+//! directories, [`baselines`] the reference policies' files, [`plot`] draws
+//! the figures, [`report`] writes the table and the JSON.
 
+pub mod baselines;
 pub mod plot;
 pub mod report;
 pub mod runs;

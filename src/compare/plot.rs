@@ -1,10 +1,12 @@
 //! The article's Figures 5-8, redrawn as PNG: per episode, the mean over
 //! runs of the smoothed curves, one line per algorithm, with a band of +-1
-//! sample standard deviation of the smoothed per-run curves.
+//! sample standard deviation of the smoothed per-run curves; each baseline
+//! a dashed flat line at its mean over episodes.
 //!
 //! Text needs a TrueType font. None is bundled: one is read at run time from
 //! `--font`, `MINI_DECISION_FONT` or the usual system places.
 
+use super::baselines::BaselineData;
 use super::{AlgoStats, Metric};
 use crate::learn::algo::Algo;
 use anyhow::{Context, Result, anyhow, bail};
@@ -90,8 +92,10 @@ pub fn figure(
     metric: Metric,
     caption: &str,
     algos: &[(Algo, &AlgoStats)],
+    baselines: &[BaselineData],
 ) -> Result<()> {
-    draw(path, metric, caption, algos).map_err(|e| anyhow!("drawing {}: {e}", path.display()))
+    draw(path, metric, caption, algos, baselines)
+        .map_err(|e| anyhow!("drawing {}: {e}", path.display()))
 }
 
 fn draw(
@@ -99,6 +103,7 @@ fn draw(
     metric: Metric,
     caption: &str,
     algos: &[(Algo, &AlgoStats)],
+    baselines: &[BaselineData],
 ) -> Result<(), Box<dyn std::error::Error>> {
     let episodes = algos.iter().map(|(_, s)| s.episodes).max().unwrap_or(1);
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -109,6 +114,11 @@ fn draw(
             lo = lo.min(m - sd);
             hi = hi.max(m + sd);
         }
+    }
+    let levels: Vec<f64> = baselines.iter().map(|b| b.stats(metric).mean).collect();
+    for v in &levels {
+        lo = lo.min(*v);
+        hi = hi.max(*v);
     }
     if !lo.is_finite() || !hi.is_finite() {
         (lo, hi) = (0.0, 1.0);
@@ -176,6 +186,26 @@ fn draw(
             .label(algo.name())
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
+            });
+    }
+    let ends = [1.0, episodes.max(2) as f64];
+    for (i, (b, level)) in baselines.iter().zip(levels).enumerate() {
+        // Greys and black, apart from the algorithms' palette.
+        let color = [BLACK, RGBColor(110, 110, 110), RGBColor(170, 170, 170)][i % 3];
+        chart
+            .draw_series(DashedLineSeries::new(
+                ends.map(|x| (x, level)),
+                10,
+                6,
+                color.stroke_width(2),
+            ))?
+            .label(format!(
+                "{} (mean of {} episodes)",
+                b.name,
+                b.episodes.len()
+            ))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 10, y)], color.stroke_width(3))
             });
     }
     chart

@@ -1,6 +1,7 @@
 //! What aggregation writes: `table.md` for people and `results.json` with
 //! the same numbers for machines, beside the figures.
 
+use super::baselines::BaselineData;
 use super::plot::{self, FIGURES};
 use super::runs::Sweep;
 use super::{AlgoStats, LAST, MeanStd, Metric, STABLE_HOLD};
@@ -19,6 +20,8 @@ pub struct Report<'a> {
     pub stats: Vec<(Algo, AlgoStats)>,
     /// Algorithms not aggregated (`--partial`), with why.
     pub left_out: Vec<(Algo, String)>,
+    /// Reference policies (`OUT/baselines/`), by name.
+    pub baselines: Vec<BaselineData>,
     /// Wall time of the training this invocation did, and its `--jobs`.
     pub trained: Option<(f64, usize, usize)>,
 }
@@ -48,6 +51,14 @@ impl Report<'_> {
         line
     }
 
+    /// The planner's mean reward per episode, if it was played.
+    fn planner_reward(&self) -> Option<f64> {
+        self.baselines
+            .iter()
+            .find(|b| b.name == "planner")
+            .map(|b| b.stats(Metric::Reward).mean)
+    }
+
     pub fn table_md(&self) -> String {
         let s = self.sweep;
         let mut t = format!(
@@ -59,14 +70,19 @@ impl Report<'_> {
              docs/decisions/0010-compare-metrics.md); training wall time per run.\n\n",
             s.runs, s.episodes, s.max_steps
         );
+        let planner = self.planner_reward();
         t.push_str(
             "| algorithm | runs | reward | steps | physiological well-being | social well-being \
-             | social reward | episodes to stabilise | wall time per run (s) |\n\
-             |---|---|---|---|---|---|---|---|---|\n",
+             | social reward | episodes to stabilise | wall time per run (s) |",
         );
+        t.push_str(if planner.is_some() {
+            " reward / planner's |\n|---|---|---|---|---|---|---|---|---|---|\n"
+        } else {
+            "\n|---|---|---|---|---|---|---|---|---|\n"
+        });
         for (algo, st) in &self.stats {
             let cell = |m: Metric, digits: usize| pm(st.last10(m), digits);
-            let _ = writeln!(
+            let _ = write!(
                 t,
                 "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 algo.name(),
@@ -80,6 +96,12 @@ impl Report<'_> {
                     .map_or_else(|| "-".to_string(), |e| e.to_string()),
                 pm(st.wall_s, 1),
             );
+            match planner {
+                Some(p) => {
+                    let _ = writeln!(t, " {:.1}% |", 100.0 * st.last10(Metric::Reward).mean / p);
+                }
+                None => t.push('\n'),
+            }
         }
         for (algo, why) in &self.left_out {
             let _ = writeln!(
@@ -88,6 +110,9 @@ impl Report<'_> {
                 algo.name(),
                 why.replace('|', "/")
             );
+        }
+        if !self.baselines.is_empty() {
+            t.push_str(&self.baselines_md());
         }
         let _ = write!(
             t,
@@ -99,8 +124,38 @@ impl Report<'_> {
         t
     }
 
+    /// The reference policies: they do not learn, so mean ± standard
+    /// deviation over their episodes (not over runs).
+    fn baselines_md(&self) -> String {
+        let mut t = String::from(
+            "\nBaselines (no learning; `sim --baseline NAME --seed 0` over as many episodes, \
+             seeds 0, 1, ...): mean ± sample standard deviation over episodes.\n\n\
+             | baseline | episodes | reward | steps | physiological well-being | social well-being \
+             | social reward | survived | wall time (s) |\n|---|---|---|---|---|---|---|---|---|\n",
+        );
+        for b in &self.baselines {
+            let cell = |m: Metric, digits: usize| pm(b.stats(m), digits);
+            let _ = writeln!(
+                t,
+                "| {} | {} | {} | {} | {} | {} | {} | {}/{} | {:.1} |",
+                b.name,
+                b.episodes.len(),
+                cell(Metric::Reward, 1),
+                cell(Metric::Steps, 1),
+                cell(Metric::Physiological, 2),
+                cell(Metric::Social, 2),
+                cell(Metric::SocialReward, 1),
+                b.survived,
+                b.episodes.len(),
+                b.wall_s,
+            );
+        }
+        t
+    }
+
     pub fn results_json(&self) -> Value {
         let ms = |m: MeanStd| json!({ "mean": m.mean, "std": m.std });
+        let planner = self.planner_reward();
         let algorithms: Vec<Value> = self
             .stats
             .iter()
@@ -118,6 +173,7 @@ impl Report<'_> {
                     .collect();
                 json!({
                     "algorithm": algo.name(),
+                    "reward_fraction_of_planner": planner.map(|p| st.last10(Metric::Reward).mean / p),
                     "runs": st.runs,
                     "seeds": st.seeds,
                     "episodes": st.episodes,
@@ -134,6 +190,25 @@ impl Report<'_> {
             .iter()
             .map(|(a, why)| json!({ "algorithm": a.name(), "why": why }))
             .collect();
+        let baselines: Vec<Value> = self
+            .baselines
+            .iter()
+            .map(|b| {
+                let over: serde_json::Map<String, Value> = Metric::ALL
+                    .iter()
+                    .map(|m| (m.key().to_string(), ms(b.stats(*m))))
+                    .collect();
+                json!({
+                    "baseline": b.name,
+                    "policy": b.policy,
+                    "first_seed": b.seed,
+                    "episodes": b.episodes.len(),
+                    "survived": b.survived,
+                    "over_episodes": over,
+                    "wall_s": b.wall_s,
+                })
+            })
+            .collect();
         json!({
             "command": self.sweep.command(self.out),
             "sweep": self.sweep,
@@ -142,12 +217,15 @@ impl Report<'_> {
                 "smoothing": SMOOTHING,
                 "band": BAND,
                 "episodes_to_stabilise": STABILISATION,
+                "over_episodes": "baselines: mean and sample std over their episodes, seeded first_seed, first_seed + 1, ...",
+                "reward_fraction_of_planner": "the algorithm's last10 mean reward over the planner baseline's mean reward per episode",
             },
             "total_run_wall_s": self.total_run_wall_s(),
             "invocation": self.trained.map(|(wall, trained, jobs)| json!({
                 "trained_runs": trained, "wall_s": wall, "jobs": jobs
             })),
             "algorithms": algorithms,
+            "baselines": baselines,
             "left_out": left_out,
         })
     }
@@ -162,7 +240,13 @@ impl Report<'_> {
         )?;
         let algos: Vec<(Algo, &AlgoStats)> = self.stats.iter().map(|(a, s)| (*a, s)).collect();
         for (file, metric, caption) in FIGURES {
-            plot::figure(&self.out.join(file), metric, caption, &algos)?;
+            plot::figure(
+                &self.out.join(file),
+                metric,
+                caption,
+                &algos,
+                &self.baselines,
+            )?;
         }
         Ok(())
     }

@@ -8,6 +8,7 @@ use rand::distr::Bernoulli;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 use std::path::Path;
 
 pub const DEFAULT_SIM_YAML: &str = include_str!("../../config/sim.yaml");
@@ -76,6 +77,16 @@ impl SimConfig {
 
     pub fn from_file(path: &Path, model: &Model) -> Result<Self, ConfigError> {
         Self::from_yaml(&read_file(path)?, &path.display().to_string(), model)
+    }
+
+    /// SHA-256 (hex) of the parsed values as compact JSON, as
+    /// `ModelConfig::sha256`: layout and comments do not change it.
+    pub fn sha256(&self) -> String {
+        let canonical = serde_json::to_vec(self).expect("sim config serialises");
+        Sha256::digest(&canonical)
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect()
     }
 
     fn validate(&self, model: &Model) -> Result<(), (String, String)> {
