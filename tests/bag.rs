@@ -246,3 +246,87 @@ fn the_recorder_rotates_and_every_file_is_a_complete_bag() {
     }
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn the_background_writer_writes_the_same_file_and_reports_its_errors() {
+    use mini_decision::bag::background::BackgroundWriter;
+    use mini_decision::ros::msg::ActionCommand;
+    let t = Topics::default();
+    let commands: Vec<ActionCommand> = (0..5000u32)
+        .map(|k| ActionCommand {
+            action: (k % 10) as u8,
+            action_name: format!("action {k}"),
+            ..Default::default()
+        })
+        .collect();
+    let write = |path: &Path, background: bool| {
+        let mut w = BagWriter::create(path).unwrap();
+        w.declare_outputs(&t.action, &t.state).unwrap();
+        if background {
+            let mut b = BackgroundWriter::spawn(w);
+            for (k, c) in commands.iter().enumerate() {
+                b.write(&t.action, k as i64 * 1000, k as i64 * 1000, c)
+                    .unwrap();
+            }
+            let e = b.write("/undeclared", 0, 0, &commands[0]).unwrap_err();
+            assert!(
+                e.to_string().contains("topic /undeclared was not declared"),
+                "{e}"
+            );
+            b.finish().unwrap();
+        } else {
+            for (k, c) in commands.iter().enumerate() {
+                w.write(&t.action, k as i64 * 1000, k as i64 * 1000, c)
+                    .unwrap();
+            }
+            w.finish().unwrap();
+        }
+        std::fs::read(path).unwrap()
+    };
+    let (direct, threaded) = (temp("direct.mcap"), temp("threaded.mcap"));
+    let a = write(&direct, false);
+    let b = write(&threaded, true);
+    assert!(a.len() > 10_000);
+    assert!(a == b, "the threaded writer's file differs");
+
+    // A disk that fills up half way: the error comes back at a later write
+    // or at the end, never silently.
+    struct FullAfter {
+        inner: std::io::Cursor<Vec<u8>>,
+        room: usize,
+    }
+    impl std::io::Write for FullAfter {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            if self.inner.get_ref().len() + buf.len() > self.room {
+                return Err(std::io::Error::other("no space left on device"));
+            }
+            self.inner.write(buf)
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    impl std::io::Seek for FullAfter {
+        fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+            self.inner.seek(pos)
+        }
+    }
+    let disk = FullAfter {
+        inner: std::io::Cursor::new(Vec::new()),
+        room: a.len() / 2,
+    };
+    let mut w = BagWriter::new(disk, Path::new("full.mcap")).unwrap();
+    w.declare_outputs(&t.action, &t.state).unwrap();
+    let mut b = BackgroundWriter::spawn(w);
+    let mut failed = None;
+    for (k, c) in commands.iter().enumerate() {
+        if let Err(e) = b.write(&t.action, k as i64, k as i64, c) {
+            failed = Some(e);
+            break;
+        }
+    }
+    let e = failed.unwrap_or_else(|| b.finish().unwrap_err());
+    assert!(e.to_string().contains("full.mcap"), "{e}");
+    std::fs::remove_file(direct).ok();
+    std::fs::remove_file(threaded).ok();
+}

@@ -3,6 +3,7 @@
 //! messages, chunked and compressed, with a summary section and message
 //! indexes. Reading accepts a bare `.mcap` file or a rosbag2 directory.
 
+pub mod background;
 pub mod recorder;
 pub mod replay;
 pub mod synth;
@@ -144,9 +145,26 @@ impl<W: Write + Seek> BagWriter<W> {
         publish_ns: i64,
         m: &T,
     ) -> Result<(), BagError> {
-        let Some(&channel_id) = self.channels.get(topic) else {
-            return Err(self.fail(format!("topic {topic} was not declared")));
-        };
+        let channel_id = self.channel_id(topic)?;
+        self.write_cdr(channel_id, log_ns, publish_ns, &cdr::encode(m))
+    }
+
+    /// The id of a declared topic's channel.
+    fn channel_id(&self, topic: &str) -> Result<u16, BagError> {
+        self.channels
+            .get(topic)
+            .copied()
+            .ok_or_else(|| self.fail(format!("topic {topic} was not declared")))
+    }
+
+    /// Writes a message already CDR-encoded.
+    fn write_cdr(
+        &mut self,
+        channel_id: u16,
+        log_ns: i64,
+        publish_ns: i64,
+        data: &[u8],
+    ) -> Result<(), BagError> {
         let header = mcap::records::MessageHeader {
             channel_id,
             sequence: 0,
@@ -154,7 +172,7 @@ impl<W: Write + Seek> BagWriter<W> {
             publish_time: publish_ns.max(0) as u64,
         };
         self.out
-            .write_to_known_channel(&header, &cdr::encode(m))
+            .write_to_known_channel(&header, data)
             .map_err(|e| self.fail(e))
     }
 

@@ -3,6 +3,7 @@
 //! to it. No wall-clock rule applies (no inference deadline), so the same
 //! bag and policy give the same decisions, byte for byte.
 
+use super::background::BackgroundWriter;
 use super::{BagError, BagInputs, BagWriter};
 use crate::decision::{DecisionLoop, InputConfig, TickOutput, ValuePolicy};
 use crate::model::Model;
@@ -148,13 +149,14 @@ pub fn replay_with_shadow(
     Ok(summary)
 }
 
-/// A writer for replay output: the node's two output topics.
+/// A writer for replay output, the node's two output topics, on its own
+/// thread (compression and file writes beside the loop).
 pub fn output_bag(
     path: &Path,
     action_topic: &str,
     state_topic: &str,
-) -> Result<BagWriter<std::io::BufWriter<std::fs::File>>, BagError> {
+) -> Result<BackgroundWriter, BagError> {
     let mut w = BagWriter::create(path)?;
     w.declare_outputs(action_topic, state_topic)?;
-    Ok(w)
+    Ok(BackgroundWriter::spawn(w))
 }
