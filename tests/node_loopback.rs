@@ -408,7 +408,8 @@ fn nan_on_moderate_priority() -> Vec<u8> {
         b: vec![0.0; 2],
     };
     // Dueling head: one advantage +inf and one -inf make their mean NaN,
-    // and so every action value.
+    // and so every action value (written unfolded: folded, the head gives
+    // +inf and -inf, not NaN).
     let mut w3 = vec![0.0f32; 2 * 10];
     w3[0] = 1e38;
     w3[1] = -1e38;
@@ -433,7 +434,7 @@ fn nan_on_moderate_priority() -> Vec<u8> {
         actions: 10,
         support: None,
     }
-    .to_onnx(&[
+    .to_onnx_unfolded(&[
         ("algorithm", "nan-test".into()),
         ("model_config_sha256", "test".into()),
     ])

@@ -10,7 +10,7 @@ use mini_decision::learn::task::MINI_SCALE;
 use mini_decision::learn::value::ValueLearner;
 use mini_decision::model::OBS_SIZE;
 use mini_decision::policy::export::PolicyGraph;
-use mini_decision::policy::onnx::OnnxPolicy;
+use mini_decision::policy::onnx::{DEFAULT_POLICY, OnnxPolicy, probe_states};
 use prost::Message;
 use rand::{RngExt, SeedableRng};
 use tract_onnx::pb;
@@ -96,6 +96,73 @@ fn tract_matches_the_trainer_for_every_head() {
             }
         }
     }
+}
+
+fn op_types(bytes: &[u8]) -> Vec<String> {
+    let m = pb::ModelProto::decode(bytes).unwrap();
+    m.graph
+        .unwrap()
+        .node
+        .into_iter()
+        .map(|n| n.op_type)
+        .collect()
+}
+
+/// The largest absolute difference between two policies' action values on
+/// the random states and the probe states.
+fn largest_difference(a: &OnnxPolicy, b: &OnnxPolicy) -> f32 {
+    let probes = probe_states().into_iter().map(|(_, s)| s);
+    states()
+        .into_iter()
+        .chain(probes)
+        .flat_map(|s| {
+            let (x, y) = (a.action_values(&s).unwrap(), b.action_values(&s).unwrap());
+            (0..10).map(move |k| (x[k] - y[k]).abs())
+        })
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn the_folded_export_computes_what_the_graph_says_for_every_head() {
+    for algo in Algo::ALL {
+        if algo.preset().into_value().is_none() {
+            continue;
+        }
+        let mut g = graph(&learner(algo));
+        // A shift too, so that its fold into the bias is exercised.
+        g.shift = (0..OBS_SIZE).map(|i| i as f32 * 3.0).collect();
+        let meta = [("model_config_sha256", "x".to_string())];
+        let (folded, unfolded) = (g.to_onnx(&meta), g.to_onnx_unfolded(&meta));
+        let ops = op_types(&folded);
+        for gone in ["Sub", "Mul", "ReduceMean", "Add"] {
+            assert!(!ops.iter().any(|o| o == gone), "{algo}: {gone} in {ops:?}");
+        }
+        let gemms = ops.iter().filter(|o| *o == "Gemm").count();
+        assert_eq!(gemms, g.trunk.len() + 1, "{algo}: {ops:?}");
+        let worst = largest_difference(
+            &OnnxPolicy::from_bytes(&folded, "folded").unwrap(),
+            &OnnxPolicy::from_bytes(&unfolded, "unfolded").unwrap(),
+        );
+        assert!(worst < 1e-4, "{algo}: folded differs by {worst}");
+    }
+}
+
+/// The shipped Rainbow policy, read back and exported again: unfolded it
+/// is the same graph, folded it gives the same action values.
+#[test]
+fn the_shipped_policy_folded_gives_its_action_values() {
+    let g = PolicyGraph::from_onnx(DEFAULT_POLICY).expect("an exporter's file");
+    assert!(g.support.is_some() && g.trunk.len() == 4);
+    let shipped = pb::ModelProto::decode(DEFAULT_POLICY).unwrap();
+    let again = pb::ModelProto::decode(g.to_onnx_unfolded(&[]).as_slice()).unwrap();
+    assert_eq!(again.graph, shipped.graph);
+    let worst = largest_difference(
+        &OnnxPolicy::shipped().unwrap(),
+        &OnnxPolicy::from_bytes(&g.to_onnx(&[]), "folded").unwrap(),
+    );
+    assert!(worst < 1e-4, "folded differs by {worst}");
+    // And a folded file reads back as the folded graph.
+    assert_eq!(PolicyGraph::from_onnx(&g.to_onnx(&[])).unwrap(), g.folded());
 }
 
 #[test]
@@ -218,7 +285,12 @@ fn malformed_policies_are_refused_with_the_reason() {
 /// its symbolic batch; such a file must load and compute the same values.
 #[test]
 fn symbolic_intermediate_shapes_as_pytorch_writes_them_are_accepted() {
-    let good = export(&learner(Algo::Dqn));
+    // Unfolded, so that the normalisation's outputs (11 wide, like the
+    // input) are there to be hinted.
+    let good = graph(&learner(Algo::Dqn)).to_onnx_unfolded(&[
+        ("algorithm", "test".into()),
+        ("model_config_sha256", "x".into()),
+    ]);
     let hinted = edit(&good, |m| {
         let g = m.graph.as_mut().unwrap();
         let mut hint = g.input[0].clone();

@@ -143,17 +143,129 @@ impl Builder {
     }
 }
 
+impl Dense {
+    /// This layer applied to `(x - shift) * scale` instead of `x`:
+    /// `W' = diag(scale) W`, `b' = b - (shift * scale) W` (in f64).
+    fn after_normalisation(&self, shift: &[f32], scale: &[f32]) -> Dense {
+        let n = self.outputs;
+        let mut w = self.w.clone();
+        let mut b: Vec<f64> = self.b.iter().map(|&x| x as f64).collect();
+        for i in 0..self.inputs {
+            let (s, c) = (shift[i] as f64, scale[i] as f64);
+            for j in 0..n {
+                let wij = self.w[i * n + j] as f64;
+                w[i * n + j] = (wij * c) as f32;
+                b[j] -= s * c * wij;
+            }
+        }
+        Dense {
+            inputs: self.inputs,
+            outputs: n,
+            w,
+            b: b.into_iter().map(|x| x as f32).collect(),
+        }
+    }
+}
+
+/// `V + A - mean_a(A)` as one dense layer: it is linear in the trunk's
+/// output. `value` gives `atoms` outputs, `advantage` `actions x atoms`.
+fn dueling_as_one(value: &Dense, advantage: &Dense, actions: usize) -> Dense {
+    let (atoms, inputs) = (value.outputs, value.inputs);
+    let outputs = advantage.outputs;
+    assert_eq!(outputs, actions * atoms, "advantage is actions x atoms");
+    let mut w = vec![0.0f32; inputs * outputs];
+    let mut b = vec![0.0f32; outputs];
+    // Row i of the weights, then the bias as one more "row".
+    let combine = |v: &dyn Fn(usize) -> f64, a: &dyn Fn(usize) -> f64, out: &mut [f32]| {
+        for z in 0..atoms {
+            let mean = (0..actions).map(|k| a(k * atoms + z)).sum::<f64>() / actions as f64;
+            for k in 0..actions {
+                out[k * atoms + z] = (v(z) + a(k * atoms + z) - mean) as f32;
+            }
+        }
+    };
+    for i in 0..inputs {
+        combine(
+            &|z| value.w[i * atoms + z] as f64,
+            &|j| advantage.w[i * outputs + j] as f64,
+            &mut w[i * outputs..(i + 1) * outputs],
+        );
+    }
+    combine(&|z| value.b[z] as f64, &|j| advantage.b[j] as f64, &mut b);
+    Dense {
+        inputs,
+        outputs,
+        w,
+        b,
+    }
+}
+
 impl PolicyGraph {
-    /// The ONNX model, with `metadata` added after the contract key.
+    fn identity_normalisation(&self) -> bool {
+        self.shift.iter().all(|&s| s == 0.0) && self.scale.iter().all(|&c| c == 1.0)
+    }
+
+    /// The normalisation folded into the first layer (the trunk's first, or
+    /// the head's): the same function, two operators fewer.
+    pub fn fold_normalisation(&self) -> PolicyGraph {
+        let mut g = self.clone();
+        if self.identity_normalisation() {
+            return g;
+        }
+        let (s, c) = (&self.shift, &self.scale);
+        match g.trunk.first_mut() {
+            Some(first) => *first = first.after_normalisation(s, c),
+            None => match &mut g.head {
+                Head::Plain(d) => *d = d.after_normalisation(s, c),
+                Head::Dueling { value, advantage } => {
+                    *value = value.after_normalisation(s, c);
+                    *advantage = advantage.after_normalisation(s, c);
+                }
+            },
+        }
+        g.shift = vec![0.0; s.len()];
+        g.scale = vec![1.0; c.len()];
+        g
+    }
+
+    /// A dueling head as one plain dense layer.
+    pub fn fold_dueling(&self) -> PolicyGraph {
+        let mut g = self.clone();
+        if let Head::Dueling { value, advantage } = &self.head {
+            g.head = Head::Plain(dueling_as_one(value, advantage, self.actions));
+        }
+        g
+    }
+
+    /// Both folds: the function this graph computes (up to float rounding)
+    /// as input, ReLU layers, one head layer and, for a distributional net,
+    /// the expectation.
+    pub fn folded(&self) -> PolicyGraph {
+        self.fold_normalisation().fold_dueling()
+    }
+
+    /// The ONNX model of the folded graph ([`Self::folded`]), with
+    /// `metadata` added after the contract key. Folded, the shipped Rainbow
+    /// net runs about a quarter faster in tract (decision 0014).
     pub fn to_onnx(&self, metadata: &[(&str, String)]) -> Vec<u8> {
+        self.folded().to_onnx_unfolded(metadata)
+    }
+
+    /// The ONNX model of this graph operator for operator: the
+    /// normalisation as `Sub`/`Mul` (left out when it is the identity), a
+    /// dueling head as its two layers and their combination.
+    pub fn to_onnx_unfolded(&self, metadata: &[(&str, String)]) -> Vec<u8> {
         let mut g = Builder::default();
         let inputs = self.shift.len();
-        g.init
-            .push(f32_tensor("norm.shift", &[inputs], &self.shift));
-        g.init
-            .push(f32_tensor("norm.scale", &[inputs], &self.scale));
-        g.node("Sub", &[INPUT, "norm.shift"], "norm.centred", vec![]);
-        let mut x = g.node("Mul", &["norm.centred", "norm.scale"], "norm.out", vec![]);
+        let mut x = INPUT.to_string();
+        if !self.identity_normalisation() {
+            g.init
+                .push(f32_tensor("norm.shift", &[inputs], &self.shift));
+            g.init
+                .push(f32_tensor("norm.scale", &[inputs], &self.scale));
+            g.node("Sub", &[INPUT, "norm.shift"], "norm.centred", vec![]);
+            x = g.node("Mul", &["norm.centred", "norm.scale"], "norm.out", vec![]);
+        }
         for (k, layer) in self.trunk.iter().enumerate() {
             let h = g.gemm(&x, layer, &format!("trunk{k}"));
             x = g.node("Relu", &[&h], &format!("trunk{k}.relu"), vec![]);
@@ -227,5 +339,53 @@ impl PolicyGraph {
             ..Default::default()
         };
         model.encode_to_vec()
+    }
+}
+
+impl PolicyGraph {
+    /// Reads back a graph this exporter wrote (folded or not), from its
+    /// initialisers' names; `None` for any other file.
+    pub fn from_onnx(bytes: &[u8]) -> Option<PolicyGraph> {
+        let model = pb::ModelProto::decode(bytes).ok()?;
+        let g = model.graph?;
+        let t = |name: &str| g.initializer.iter().find(|t| t.name == name);
+        let dense = |name: &str| {
+            let (w, b) = (t(&format!("{name}.w"))?, t(&format!("{name}.b"))?);
+            let [inputs, outputs] = w.dims[..] else {
+                return None;
+            };
+            Some(Dense {
+                inputs: inputs as usize,
+                outputs: outputs as usize,
+                w: w.float_data.clone(),
+                b: b.float_data.clone(),
+            })
+        };
+        let trunk: Vec<Dense> = (0..).map_while(|k| dense(&format!("trunk{k}"))).collect();
+        let head = match dense("head") {
+            Some(d) => Head::Plain(d),
+            None => Head::Dueling {
+                value: dense("value")?,
+                advantage: dense("advantage")?,
+            },
+        };
+        let inputs = trunk.first().map_or(
+            match &head {
+                Head::Plain(d) | Head::Dueling { value: d, .. } => d.inputs,
+            },
+            |d| d.inputs,
+        );
+        let support = t("support").map(|s| s.float_data.clone());
+        let outputs = match &head {
+            Head::Plain(d) | Head::Dueling { advantage: d, .. } => d.outputs,
+        };
+        Some(PolicyGraph {
+            shift: t("norm.shift").map_or(vec![0.0; inputs], |s| s.float_data.clone()),
+            scale: t("norm.scale").map_or(vec![1.0; inputs], |s| s.float_data.clone()),
+            trunk,
+            head,
+            actions: outputs / support.as_ref().map_or(1, Vec::len),
+            support,
+        })
     }
 }
