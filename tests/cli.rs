@@ -309,3 +309,36 @@ fn a_closed_pipe_ends_a_printing_command_quietly() {
     let err = stderr(&o);
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn policy_re_export_writes_the_folded_file_and_refuses_foreign_ones() {
+    let dir = std::env::temp_dir().join(format!("mini-reexport-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("ddqn.onnx");
+    let o = run(&[
+        "policy",
+        "re-export",
+        "models/ddqn.onnx",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(said.contains("the greedy action on 0"), "{said}");
+    let inspect = run(&["policy", "inspect", out.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&inspect.stdout);
+    assert!(text.contains("mini_decision.algorithm = ddqn"), "{text}");
+    // Not one of our exports: refused, nothing written.
+    let foreign = dir.join("foreign.onnx");
+    let o = run(&[
+        "policy",
+        "re-export",
+        "tests/data/session-2min-seed3.mcap",
+        "--out",
+        foreign.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("not an ONNX model"), "{}", stderr(&o));
+    assert!(!foreign.exists());
+    std::fs::remove_dir_all(dir).ok();
+}

@@ -9,7 +9,7 @@ use mini_decision::learn::sac::SacLearner;
 use mini_decision::learn::task::MINI_SCALE;
 use mini_decision::learn::value::ValueLearner;
 use mini_decision::model::OBS_SIZE;
-use mini_decision::policy::export::PolicyGraph;
+use mini_decision::policy::export::{PolicyGraph, re_export};
 use mini_decision::policy::onnx::{DEFAULT_POLICY, OnnxPolicy, probe_states};
 use prost::Message;
 use rand::{RngExt, SeedableRng};
@@ -147,22 +147,49 @@ fn the_folded_export_computes_what_the_graph_says_for_every_head() {
     }
 }
 
-/// The shipped Rainbow policy, read back and exported again: unfolded it
-/// is the same graph, folded it gives the same action values.
+/// The shipped Rainbow policy is today's export, folded (models/README.md:
+/// `policy re-export` of the file first trained): exporting it again
+/// changes nothing, metadata included, and its unfolded graph gives the
+/// same action values.
 #[test]
-fn the_shipped_policy_folded_gives_its_action_values() {
+fn the_shipped_policy_is_the_folded_export() {
     let g = PolicyGraph::from_onnx(DEFAULT_POLICY).expect("an exporter's file");
     assert!(g.support.is_some() && g.trunk.len() == 4);
-    let shipped = pb::ModelProto::decode(DEFAULT_POLICY).unwrap();
-    let again = pb::ModelProto::decode(g.to_onnx_unfolded(&[]).as_slice()).unwrap();
-    assert_eq!(again.graph, shipped.graph);
+    let ops = op_types(DEFAULT_POLICY);
+    for gone in ["Sub", "Mul", "ReduceMean", "Add"] {
+        assert!(!ops.iter().any(|o| o == gone), "{gone} in {ops:?}");
+    }
+    assert!(re_export(DEFAULT_POLICY).unwrap() == DEFAULT_POLICY);
     let worst = largest_difference(
         &OnnxPolicy::shipped().unwrap(),
-        &OnnxPolicy::from_bytes(&g.to_onnx(&[]), "folded").unwrap(),
+        &OnnxPolicy::from_bytes(&g.to_onnx_unfolded(&[]), "unfolded").unwrap(),
     );
-    assert!(worst < 1e-4, "folded differs by {worst}");
-    // And a folded file reads back as the folded graph.
+    assert!(worst < 1e-4, "unfolded differs by {worst}");
+    // A folded file reads back as the folded graph.
     assert_eq!(PolicyGraph::from_onnx(&g.to_onnx(&[])).unwrap(), g.folded());
+    // Only an exporter's files are re-exported.
+    assert!(re_export(b"not onnx").is_none());
+}
+
+/// Re-exporting an unfolded file keeps its metadata and its action values.
+#[test]
+fn re_export_of_an_unfolded_file_keeps_metadata_and_values() {
+    let mut g = graph(&learner(Algo::DuelDdqn));
+    g.shift = (0..OBS_SIZE).map(|i| i as f32).collect();
+    let meta = [
+        ("algorithm", "duelddqn".to_string()),
+        ("seed", "7".to_string()),
+    ];
+    let unfolded = g.to_onnx_unfolded(&meta);
+    let again = re_export(&unfolded).unwrap();
+    assert!(again == g.to_onnx(&meta));
+    let (a, b) = (
+        OnnxPolicy::from_bytes(&unfolded, "unfolded").unwrap(),
+        OnnxPolicy::from_bytes(&again, "re-exported").unwrap(),
+    );
+    assert_eq!(a.metadata(), b.metadata());
+    assert_eq!(b.metadata()["mini_decision.seed"], "7");
+    assert!(largest_difference(&a, &b) < 1e-4);
 }
 
 #[test]

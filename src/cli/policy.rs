@@ -1,17 +1,98 @@
-//! `mini-decision policy inspect FILE`.
+//! `mini-decision policy inspect FILE` and `policy re-export FILE --out OUT`.
 
 use super::ModelArgs;
-use anyhow::Result;
+use anyhow::{Context, Result, ensure};
 use clap::{Args, Subcommand};
-use mini_decision::model::Action;
+use mini_decision::model::{Action, Observation};
 use mini_decision::policy::greedy;
 use mini_decision::policy::onnx::{OnnxPolicy, probe_states};
+use rand::{RngExt, SeedableRng};
 use std::path::PathBuf;
 
 #[derive(Subcommand)]
 pub enum PolicyCommand {
     /// Validate a policy file and show its contract, metadata and choices.
     Inspect(InspectArgs),
+    /// Write a policy that mini-decision exported again with today's
+    /// exporter (the folded graph: faster, the same action values to about
+    /// 1e-5), keeping its metadata; the two are compared before OUT is written.
+    ReExport(ReExportArgs),
+}
+
+#[derive(Args)]
+pub struct ReExportArgs {
+    file: PathBuf,
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// A state anywhere in the observation's ranges (SPEC section 3): seven
+/// motivations in [0, 100], user and dark flags, agenda kind and priority.
+fn random_state(rng: &mut impl RngExt) -> Observation {
+    let mut s: Observation = [0.0; 11];
+    for m in &mut s[..7] {
+        *m = rng.random_range(0.0..=100.0);
+    }
+    s[7] = f32::from(rng.random_range(0..2u8));
+    s[8] = f32::from(rng.random_range(0..2u8));
+    let kind = rng.random_range(0..3u8);
+    s[9] = f32::from(kind);
+    s[10] = if kind == 0 {
+        0.0
+    } else {
+        f32::from(rng.random_range(1..4u8))
+    };
+    s
+}
+
+/// How far the re-exported action values may be from the original's.
+const RE_EXPORT_TOLERANCE: f32 = 1e-3;
+
+fn re_export(args: &ReExportArgs) -> Result<()> {
+    let bytes =
+        std::fs::read(&args.file).with_context(|| format!("reading {}", args.file.display()))?;
+    let old = OnnxPolicy::from_bytes(&bytes, &args.file.display().to_string())?;
+    let new_bytes = mini_decision::policy::export::re_export(&bytes).with_context(|| {
+        format!(
+            "{} was not written by mini-decision's exporter (no trunk/head initialisers): \
+             nothing to re-export",
+            args.file.display()
+        )
+    })?;
+    let new = OnnxPolicy::from_bytes(&new_bytes, &args.out.display().to_string())?;
+    // The probe states, then states spread over the observation's range.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let mut states: Vec<Observation> = probe_states().into_iter().map(|(_, s)| s).collect();
+    states.extend((0..1000).map(|_| random_state(&mut rng)));
+    let mut worst = 0.0f32;
+    let mut flips = 0;
+    for s in &states {
+        let (a, b) = (old.action_values(s)?, new.action_values(s)?);
+        worst = a
+            .iter()
+            .zip(&b)
+            .fold(worst, |w, (x, y)| w.max((x - y).abs()));
+        flips += usize::from(greedy(&a) != greedy(&b));
+    }
+    ensure!(
+        worst <= RE_EXPORT_TOLERANCE,
+        "the re-exported policy's action values differ by up to {worst} from {}'s \
+         (tolerance {RE_EXPORT_TOLERANCE}); {} not written",
+        args.file.display(),
+        args.out.display()
+    );
+    mini_decision::learn::run::write_atomic(&args.out, &new_bytes)?;
+    println!(
+        "{}: policy {} re-exported as {} ({} -> {} bytes); on {} states the action values \
+         differ by at most {worst:.2e}, the greedy action on {flips}",
+        args.out.display(),
+        old.id(),
+        new.id(),
+        bytes.len(),
+        new_bytes.len(),
+        states.len()
+    );
+    Ok(())
 }
 
 #[derive(Args)]
@@ -25,7 +106,10 @@ pub struct InspectArgs {
 }
 
 pub fn run(cmd: &PolicyCommand) -> Result<()> {
-    let PolicyCommand::Inspect(args) = cmd;
+    let args = match cmd {
+        PolicyCommand::Inspect(args) => args,
+        PolicyCommand::ReExport(args) => return re_export(args),
+    };
     let policy = OnnxPolicy::load(&args.file)?;
     let model = args.model.load()?;
     if args.json {

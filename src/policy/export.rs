@@ -342,6 +342,22 @@ impl PolicyGraph {
     }
 }
 
+/// Writes a file this exporter made again, with today's export (the folded
+/// graph), keeping its `mini_decision.*` metadata; `None` for any other file.
+pub fn re_export(bytes: &[u8]) -> Option<Vec<u8>> {
+    let graph = PolicyGraph::from_onnx(bytes)?;
+    let model = pb::ModelProto::decode(bytes).ok()?;
+    let kept: Vec<(String, String)> = model
+        .metadata_props
+        .iter()
+        .filter_map(|p| Some((p.key.strip_prefix("mini_decision.")?, &p.value)))
+        .filter(|(k, _)| *k != "contract")
+        .map(|(k, v)| (k.to_string(), v.clone()))
+        .collect();
+    let kept: Vec<(&str, String)> = kept.iter().map(|(k, v)| (k.as_str(), v.clone())).collect();
+    Some(graph.to_onnx(&kept))
+}
+
 impl PolicyGraph {
     /// Reads back a graph this exporter wrote (folded or not), from its
     /// initialisers' names; `None` for any other file.
