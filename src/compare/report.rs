@@ -41,7 +41,7 @@ impl Report<'_> {
             "Training time: {:.1} s summed over the {runs} runs aggregated",
             self.total_run_wall_s()
         );
-        if let Some((wall, trained, jobs)) = self.trained {
+        if let Some((wall, trained, jobs)) = self.trained.filter(|t| t.1 > 0) {
             let _ = write!(
                 line,
                 "; this invocation trained {trained} of them in {wall:.1} s wall with --jobs {jobs}"
