@@ -224,15 +224,17 @@ fn the_recorder_rotates_and_every_file_is_a_complete_bag() {
     )
     .unwrap();
     for k in 0..3i64 {
+        if k > 0 {
+            // A "tick": files rotate here, and the next starts from its state.
+            state.tick = 10 * k as u64;
+            r.set_state(state.clone()).unwrap();
+        }
         let m = msg::Illuminance {
             header: msg::Header::at(k, "lux"),
             illuminance: 100.0 * k as f64,
             variance: 0.0,
         };
         r.write("/mini/light", k + 1, k + 1, &m).unwrap();
-        // The next file starts from the state after this "tick".
-        state.tick = 10 * (k as u64 + 1);
-        r.set_state(state.clone());
     }
     let files = r.finish().unwrap();
     assert_eq!(files.len(), 3);

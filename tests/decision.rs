@@ -379,5 +379,29 @@ fn the_state_survives_a_restart() {
     bad.values[2] = 140.0;
     assert!(bad.validate().unwrap_err().contains("outside"));
     assert!(SavedState::load(&dir.join("missing.json")).is_err());
+    bad = saved.clone();
+    if let Some(m) = bad.inputs.as_mut() {
+        m.light = Some((f64::INFINITY, 0));
+    }
+    assert!(bad.validate().unwrap_err().contains("remembered light"));
+
+    // A file written before the inputs' memory existed still loads; a
+    // restart does not take the memory, a recording's replay does.
+    let mut old = serde_json::to_value(&saved).unwrap();
+    assert!(old.as_object_mut().unwrap().remove("inputs").is_some());
+    std::fs::write(&path, old.to_string()).unwrap();
+    assert_eq!(SavedState::load(&path).unwrap().inputs, None);
+    let mut heard = looped(prefers(Action::Talk));
+    heard.inputs.receive(0, &lux(400.0, 0)).unwrap();
+    let memory = heard.snapshot("abc");
+    let mut restarted = looped(prefers(Action::Talk));
+    restarted.restore(&memory);
+    assert!(
+        restarted.inputs.staleness(0).light,
+        "a restart hears afresh"
+    );
+    let mut replaying = looped(prefers(Action::Talk));
+    replaying.restore_recorded(&memory);
+    assert!(!replaying.inputs.staleness(0).light, "a replay continues");
     std::fs::remove_dir_all(&dir).ok();
 }

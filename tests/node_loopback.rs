@@ -589,7 +589,9 @@ fn late_ticks_are_skipped_not_bunched() {
 
 /// The black box: a recording of the live node replays to the same
 /// decisions, tick for tick — here a node that restored a saved state, far
-/// from a fresh start, so replay must start from it too.
+/// from a fresh start, so replay must start from it too, and whose
+/// recording rotates every second, so that each file must replay on its
+/// own from the state (inputs' memory included) it starts with.
 #[test]
 fn a_recording_replays_to_the_live_nodes_decisions() {
     use mini_decision::bag::replay::{ReplayOptions, replay};
@@ -613,7 +615,7 @@ fn a_recording_replays_to_the_live_nodes_decisions() {
     opts.record = Some(mini_decision::bag::recorder::RecorderConfig {
         dir: rec.clone(),
         max_bytes: 64 << 20,
-        max_age: Duration::from_secs(600),
+        max_age: Duration::from_secs(1),
     });
     let rt = runtime();
     rt.block_on(async {
@@ -640,15 +642,19 @@ fn a_recording_replays_to_the_live_nodes_decisions() {
             .unwrap();
             let spinner = t.spinner().unwrap();
             tokio::spawn(spinner.spin());
-            // Four seconds of a user coming and going in changing light.
+            // Four seconds of a user coming and going.
             for k in 0..80u32 {
                 let score = if (k / 20) % 2 == 0 { 0.95 } else { 0.1 };
                 let _ = faces.publish(face_msg(score));
-                let _ = light.publish(msg::Illuminance {
-                    header: msg::Header::at(now_ns(), "light"),
-                    illuminance: if k < 40 { 400.0 } else { 30.0 },
-                    variance: 0.0,
-                });
+                // The light only in the first half second: later files
+                // know it only from the memory they start with.
+                if k < 10 {
+                    let _ = light.publish(msg::Illuminance {
+                        header: msg::Header::at(now_ns(), "light"),
+                        illuminance: 400.0,
+                        variance: 0.0,
+                    });
+                }
                 sleep(Duration::from_millis(50)).await;
             }
             let _ = stop.send(true);
@@ -656,52 +662,82 @@ fn a_recording_replays_to_the_live_nodes_decisions() {
         let (summary, ()) = tokio::join!(node, test);
         assert!(summary.unwrap().ticks >= 20);
     });
-    let files: Vec<PathBuf> = std::fs::read_dir(&rec)
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&rec)
         .unwrap()
         .map(|e| e.unwrap().path())
         .collect();
-    assert_eq!(files.len(), 1);
-    // What the live node decided, as it recorded it.
-    let bytes = std::fs::read(&files[0]).unwrap();
-    let mut live = Vec::new();
-    for m in mcap::MessageStream::new(&bytes).unwrap() {
-        let m = m.unwrap();
-        if m.channel.topic == "/mini/decision/state" {
-            let s: msg::DecisionState = cdr::decode(&m.data).unwrap();
-            live.push((s.tick, s.action, s.user));
-        }
-    }
-    assert!(live.len() >= 20);
-    assert_eq!(live[0].0, 501, "the node continued from the saved state");
-    let bag = read_inputs(&files[0], &InputTopics::from(&NodeConfig::default().topics)).unwrap();
-    assert!(
-        bag.messages.len() >= 100,
-        "inputs recorded: {}",
-        bag.messages.len()
-    );
-    assert_eq!(bag.start_state.as_ref().map(|s| s.tick), Some(500));
-    let mut replayed = Vec::new();
+    // mini_decision_<ms>_<part>.mcap: name order is recording order.
+    files.sort();
+    assert!(files.len() >= 3, "rotated every second: {files:?}");
+    let topics = InputTopics::from(&NodeConfig::default().topics);
     let model = model();
     let opts = ReplayOptions {
         tick_ns: 100_000_000,
         start_s: None,
         end_s: None,
     };
-    replay(
-        &bag,
-        model,
-        Box::new(OnnxPolicy::shipped().unwrap()),
-        InputConfig::default(),
-        &opts,
-        |_, t| {
-            replayed.push((t.state.tick, t.state.action, t.state.user));
-            Ok(())
-        },
-    )
-    .unwrap();
+    let (mut live, mut replayed) = (Vec::new(), Vec::new());
+    let mut inputs = 0;
+    for (k, f) in files.iter().enumerate() {
+        // What the live node decided, as it recorded it in this file.
+        let bytes = std::fs::read(f).unwrap();
+        let mut here = Vec::new();
+        for m in mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            if m.channel.topic == "/mini/decision/state" {
+                let s: msg::DecisionState = cdr::decode(&m.data).unwrap();
+                here.push((s.tick, s.action, s.user, s.light, s.light_stale));
+            }
+        }
+        let Ok(bag) = read_inputs(f, &topics) else {
+            // The last file may have closed before any input reached it.
+            assert_eq!(k, files.len() - 1, "{} has no inputs", f.display());
+            continue;
+        };
+        inputs += bag.messages.len();
+        let start = bag
+            .start_state
+            .as_ref()
+            .expect("each file starts with its state");
+        if k == 0 {
+            assert_eq!(start.tick, 500, "the node continued from the saved state");
+        }
+        let Some(first) = here.first() else {
+            // Stopped between the rotation and the next tick: inputs only,
+            // which replay would tick on the period's grid instead.
+            assert_eq!(k, files.len() - 1, "{} has no ticks", f.display());
+            continue;
+        };
+        if k > 0 {
+            // A file starts at a tick boundary: its first tick follows its state's.
+            assert_eq!(first.0, start.tick + 1, "{}", f.display());
+        }
+        replay(
+            &bag,
+            model.clone(),
+            Box::new(OnnxPolicy::shipped().unwrap()),
+            InputConfig::default(),
+            &opts,
+            |_, t| {
+                replayed.push((
+                    t.state.tick,
+                    t.state.action,
+                    t.state.user,
+                    t.state.light,
+                    t.state.light_stale,
+                ));
+                Ok(())
+            },
+        )
+        .unwrap();
+        live.extend(here);
+    }
+    assert!(live.len() >= 20);
+    assert_eq!(live[0].0, 501, "the node continued from the saved state");
+    assert!(inputs >= 80, "inputs recorded: {inputs}");
     assert_eq!(
         replayed, live,
-        "replay of the recording decides as the live node did"
+        "replay of the recording, file by file, decides as the live node did"
     );
     assert!(live.iter().any(|l| l.2 > 0.0), "the faces reached the node");
     std::fs::remove_dir_all(&dir).ok();

@@ -4,9 +4,8 @@
 //! live node's decisions: its `DecisionState` messages give replay the tick
 //! times, and each file starts with the decision state it continues from
 //! (the node's saved state, restored at start, or the state at a rotation;
-//! the input filters' short memory — the face timeout, the last light — is
-//! not in it, so a file after a rotation replays from the model's state
-//! with fresh filters).
+//! with the inputs' memory). Files rotate only between ticks, right after
+//! the state is taken, so each file replays exactly on its own.
 
 use super::{BagError, BagWriter, InputTopics, start_state_topic};
 use crate::decision::persist::SavedState;
@@ -86,9 +85,15 @@ impl Recorder {
         Ok(())
     }
 
-    /// The loop's state after a tick: where a file opened next starts.
-    pub fn set_state(&mut self, state: SavedState) {
+    /// The loop's state after a tick: where the next file starts. Also the
+    /// one place a file rotates (past its size or age), so that every file
+    /// begins at a tick boundary with the state of that tick.
+    pub fn set_state(&mut self, state: SavedState) -> Result<(), BagError> {
         self.start = state;
+        if self.bytes >= self.cfg.max_bytes || self.opened.elapsed() >= self.cfg.max_age {
+            self.rotate()?;
+        }
+        Ok(())
     }
 
     /// Records one message on `topic` (received, or published, at `log_ns`).
@@ -99,9 +104,6 @@ impl Recorder {
         stamp_ns: i64,
         m: &T,
     ) -> Result<(), BagError> {
-        if self.bytes >= self.cfg.max_bytes || self.opened.elapsed() >= self.cfg.max_age {
-            self.rotate()?;
-        }
         if let Some(w) = self.out.as_mut() {
             w.write(topic, log_ns, stamp_ns, m)?;
             self.bytes += 64; // a floor per message; the chunk sizes are the truth

@@ -66,7 +66,7 @@ pub fn replay_with_shadow(
     // A recording continues from the state its file starts with; a replay
     // cut with --start begins mid-file, from scratch.
     if let (Some(saved), None) = (&bag.start_state, opts.start_s) {
-        lp.restore(saved);
+        lp.restore_recorded(saved);
     }
     let shadowed = shadow.is_some();
     lp.set_shadow(shadow);

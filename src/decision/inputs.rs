@@ -106,6 +106,21 @@ struct Reading<T> {
     received_ns: i64,
 }
 
+/// The inputs' short memory: the latest face and light readings (value and
+/// receive time), what was seen since the last tick and the stamps the order
+/// checks compare against. A recording's file starts with it, so a file
+/// after a rotation replays exactly; a restart does not restore it (the
+/// sensors are heard afresh).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputMemory {
+    pub face: Option<(bool, i64)>,
+    pub light: Option<(f64, i64)>,
+    pub face_since_tick: bool,
+    pub touch_since_tick: bool,
+    pub last_stamp: [i64; 4],
+}
+
 /// An agenda event waiting to be offered to the model.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct QueuedEvent {
@@ -320,6 +335,30 @@ impl Inputs {
     /// Agenda events still waiting.
     pub fn queued(&self) -> &VecDeque<QueuedEvent> {
         &self.agenda
+    }
+
+    /// The short memory a recording's file starts with ([`InputMemory`]).
+    pub fn memory(&self) -> InputMemory {
+        InputMemory {
+            face: self.face.map(|r| (r.value, r.received_ns)),
+            light: self.light.map(|r| (r.value, r.received_ns)),
+            face_since_tick: self.face_since_tick,
+            touch_since_tick: self.touch_since_tick,
+            last_stamp: self.last_stamp,
+        }
+    }
+
+    /// Continues from a recorded [`InputMemory`].
+    pub fn restore_memory(&mut self, m: &InputMemory) {
+        self.face = m
+            .face
+            .map(|(value, received_ns)| Reading { value, received_ns });
+        self.light = m
+            .light
+            .map(|(value, received_ns)| Reading { value, received_ns });
+        self.face_since_tick = m.face_since_tick;
+        self.touch_since_tick = m.touch_since_tick;
+        self.last_stamp = m.last_stamp;
     }
 
     /// Restores waiting events (from a saved state).

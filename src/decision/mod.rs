@@ -327,6 +327,7 @@ impl DecisionLoop {
             social_earned: self.social_earned,
             social_available: self.social_available,
             action: self.action.map(|a| a.index() as u8),
+            inputs: Some(self.inputs.memory()),
         }
     }
 
@@ -347,5 +348,15 @@ impl DecisionLoop {
         self.action = saved.action.and_then(|a| Action::from_index(a.into()));
         // The behaviour layer may have restarted too: send the command again.
         self.commanded = None;
+    }
+
+    /// [`Self::restore`], and the inputs' memory too: a recording's file
+    /// continues the very loop that wrote it (replay), where a restart
+    /// hears its sensors afresh.
+    pub fn restore_recorded(&mut self, saved: &SavedState) {
+        self.restore(saved);
+        if let Some(m) = &saved.inputs {
+            self.inputs.restore_memory(m);
+        }
     }
 }

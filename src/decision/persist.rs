@@ -2,7 +2,7 @@
 //! and queued agenda events, saved atomically (write, sync, rename) so that
 //! a crash leaves either the old file or the new one, never half of one.
 
-use super::inputs::QueuedEvent;
+use super::inputs::{InputMemory, QueuedEvent};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -25,6 +25,10 @@ pub struct SavedState {
     pub social_available: f64,
     /// The action being performed when the state was saved.
     pub action: Option<u8>,
+    /// The inputs' memory at that tick: used by replay (a recording's start
+    /// state), not on restart. Absent in files written before it existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inputs: Option<InputMemory>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -60,6 +64,11 @@ impl SavedState {
             && self.social_available >= 0.0)
         {
             return Err("social totals must be finite and non-negative".into());
+        }
+        if let Some((light, _)) = self.inputs.as_ref().and_then(|m| m.light)
+            && !in_range(light)
+        {
+            return Err(format!("remembered light {light} outside 0..100"));
         }
         if let Some(e) = &self.agenda
             && e.event().is_none()

@@ -444,8 +444,8 @@ pub async fn run(
                         .command
                         .as_ref()
                         .map_or(Ok(()), |c| r.write(&topics.action, tick_ns, tick_ns, c))
-                        .and_then(|()| r.write(&topics.state, tick_ns, tick_ns, &tick.state));
-                    r.set_state(lp.snapshot(&model_hash));
+                        .and_then(|()| r.write(&topics.state, tick_ns, tick_ns, &tick.state))
+                        .and_then(|()| r.set_state(lp.snapshot(&model_hash)));
                     if let Err(e) = written {
                         say(LogLevel::Error, &format!("recording: {e}"));
                     }
