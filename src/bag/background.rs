@@ -62,12 +62,7 @@ impl BackgroundWriter {
         publish_ns: i64,
         m: &T,
     ) -> Result<(), BagError> {
-        let Some(&channel_id) = self.channels.get(topic) else {
-            return Err(BagError::Io {
-                path: self.path.clone(),
-                problem: format!("topic {topic} was not declared"),
-            });
-        };
+        let channel_id = super::channel_id(&self.channels, topic, &self.path)?;
         let record = Record {
             channel_id,
             log_ns,

@@ -149,12 +149,8 @@ impl<W: Write + Seek> BagWriter<W> {
         self.write_cdr(channel_id, log_ns, publish_ns, &cdr::encode(m))
     }
 
-    /// The id of a declared topic's channel.
     fn channel_id(&self, topic: &str) -> Result<u16, BagError> {
-        self.channels
-            .get(topic)
-            .copied()
-            .ok_or_else(|| self.fail(format!("topic {topic} was not declared")))
+        channel_id(&self.channels, topic, &self.path)
     }
 
     /// Writes a message already CDR-encoded.
@@ -192,6 +188,14 @@ impl<W: Write + Seek> BagWriter<W> {
         self.out.finish().map_err(|e| self.fail(e))?;
         Ok(())
     }
+}
+
+/// The id of a declared topic's channel in the bag at `path`.
+fn channel_id(channels: &BTreeMap<String, u16>, topic: &str, path: &Path) -> Result<u16, BagError> {
+    channels.get(topic).copied().ok_or_else(|| BagError::Io {
+        path: path.to_path_buf(),
+        problem: format!("topic {topic} was not declared"),
+    })
 }
 
 /// Input topic names and their types.

@@ -151,7 +151,8 @@ pub fn run(args: &CompareArgs) -> Result<()> {
                 RunState::Missing => pending.push_back(spec),
                 RunState::Incomplete(why) => {
                     if !args.plan {
-                        let aside = move_aside(out, &spec)?;
+                        let base = format!("{}-seed-{}", algo.name(), seed);
+                        let aside = move_aside(out, &spec.out, &base)?;
                         eprintln!(
                             "{} seed {seed}: {why}; moved to {} and training it again",
                             algo.name(),
@@ -175,7 +176,8 @@ pub fn run(args: &CompareArgs) -> Result<()> {
                 if args.plan {
                     eprintln!("{}: {why:#}", file.display());
                 } else {
-                    let aside = move_file_aside(out, &file)?;
+                    let base = format!("{}.json", baselines::file_stem(name));
+                    let aside = move_aside(out, &file, &base)?;
                     eprintln!(
                         "{}: {why:#}; moved to {} and playing it again",
                         file.display(),
@@ -224,24 +226,6 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         bail!(msg);
     }
     aggregate_dir(&sweep, out, args, Some((wall, trained, args.jobs)))
-}
-
-/// Renames a baseline file that is not one of this sweep out of the way.
-fn move_file_aside(out: &Path, file: &Path) -> Result<PathBuf> {
-    let aside_root = out.join("aside");
-    fs::create_dir_all(&aside_root)
-        .with_context(|| format!("creating {}", aside_root.display()))?;
-    let base = file
-        .file_name()
-        .and_then(|n| n.to_str())
-        .unwrap_or("baseline.json");
-    let aside = (1..)
-        .map(|n| aside_root.join(format!("{base}.{n}")))
-        .find(|p| !p.exists())
-        .expect("a free name");
-    fs::rename(file, &aside)
-        .with_context(|| format!("moving {} to {}", file.display(), aside.display()))?;
-    Ok(aside)
 }
 
 /// Plays each baseline in turn (the planner uses every core itself), its
@@ -311,18 +295,18 @@ fn play_baselines(
     Ok(())
 }
 
-/// Renames an unfinished run directory out of the sweep's way, keeping it.
-fn move_aside(out: &Path, spec: &RunSpec) -> Result<PathBuf> {
+/// Renames `path` (an unfinished run directory, or a baseline file that is
+/// not one of this sweep) to `OUT/aside/<base>.<n>`, keeping it.
+fn move_aside(out: &Path, path: &Path, base: &str) -> Result<PathBuf> {
     let aside_root = out.join("aside");
     fs::create_dir_all(&aside_root)
         .with_context(|| format!("creating {}", aside_root.display()))?;
-    let base = format!("{}-seed-{}", spec.algo.name(), spec.seed);
     let aside = (1..)
         .map(|n| aside_root.join(format!("{base}.{n}")))
         .find(|p| !p.exists())
         .expect("a free name");
-    fs::rename(&spec.out, &aside)
-        .with_context(|| format!("moving {} to {}", spec.out.display(), aside.display()))?;
+    fs::rename(path, &aside)
+        .with_context(|| format!("moving {} to {}", path.display(), aside.display()))?;
     Ok(aside)
 }
 

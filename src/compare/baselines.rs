@@ -4,9 +4,9 @@
 //! `OUT/baselines/<name>.json`. They do not learn, so each is summarised over
 //! its episodes and drawn as a flat line.
 
-use super::runs::Sweep;
+use super::runs::{Sweep, same};
 use super::{MeanStd, Metric, mean_std};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use serde::Deserialize;
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -99,12 +99,7 @@ pub fn read(sweep: &Sweep, file: &Path) -> Result<Option<BaselineData>> {
     let sim: SimFile = serde_json::from_str(&text).context(
         "not a whole `sim --json` output (still running, killed, or from an older version)",
     )?;
-    let want = |what: &str, got: String, want: String| -> Result<()> {
-        if got != want {
-            bail!("{what} is {got}, the sweep's is {want}");
-        }
-        Ok(())
-    };
+    let want = |what: &str, got: String, want: String| same(what, got, want, "the sweep's is");
     want(
         "the episode count",
         sim.episodes.len().to_string(),

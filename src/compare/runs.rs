@@ -174,6 +174,14 @@ pub fn check_run(sweep: &Sweep, spec: &RunSpec) -> RunState {
     }
 }
 
+/// `what` of a file against the sweep's: an error saying both if they differ.
+pub(super) fn same(what: &str, got: String, want: String, theirs: &str) -> Result<()> {
+    if got != want {
+        bail!("{what} is {got}, {theirs} {want}");
+    }
+    Ok(())
+}
+
 fn read_run(sweep: &Sweep, spec: &RunSpec) -> Result<RunData> {
     let dir = &spec.out;
     let summary_path = dir.join("summary.json");
@@ -183,12 +191,7 @@ fn read_run(sweep: &Sweep, spec: &RunSpec) -> Result<RunData> {
     let summary: RunSummary =
         serde_json::from_str(&fs::read_to_string(&summary_path).context("reading summary.json")?)
             .context("parsing summary.json")?;
-    let want = |what: &str, got: String, want: String| -> Result<()> {
-        if got != want {
-            bail!("{what} is {got}, the sweep asks for {want}");
-        }
-        Ok(())
-    };
+    let want = |what: &str, got: String, want: String| same(what, got, want, "the sweep asks for");
     want(
         "the algorithm",
         summary.algorithm.clone(),

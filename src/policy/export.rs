@@ -347,14 +347,12 @@ impl PolicyGraph {
 pub fn re_export(bytes: &[u8]) -> Option<Vec<u8>> {
     let graph = PolicyGraph::from_onnx(bytes)?;
     let model = pb::ModelProto::decode(bytes).ok()?;
-    let kept: Vec<(String, String)> = model
+    let kept: Vec<(&str, String)> = model
         .metadata_props
         .iter()
-        .filter_map(|p| Some((p.key.strip_prefix("mini_decision.")?, &p.value)))
+        .filter_map(|p| Some((p.key.strip_prefix("mini_decision.")?, p.value.clone())))
         .filter(|(k, _)| *k != "contract")
-        .map(|(k, v)| (k.to_string(), v.clone()))
         .collect();
-    let kept: Vec<(&str, String)> = kept.iter().map(|(k, v)| (k.as_str(), v.clone())).collect();
     Some(graph.to_onnx(&kept))
 }
 
