@@ -83,7 +83,7 @@ fn train(hp: &ValueHyper, steps_: u64, seed: u64) -> (f64, f64) {
         seed,
         steps(steps_),
         &stop,
-        |r| returns.push(r.reward),
+        |r, _| returns.push(r.reward),
     );
     (tail_mean(&returns), greedy_eval(|o| learner.q_values(o)))
 }
@@ -199,7 +199,7 @@ fn ppo_reaches_cleanrl_on_cartpole() {
         1,
         steps(500_000),
         &stop,
-        |r| returns.push(r.reward),
+        |r, _| returns.push(r.reward),
     );
     check(
         "ppo",
@@ -227,9 +227,14 @@ fn sac_reaches_tianshou_on_cartpole() {
     h.target_entropy_fraction = 0.7;
     let mut returns = Vec::new();
     let stop = AtomicBool::new(false);
-    let l = train_sac(&mut CartPole::default(), &h, 1, steps(50_000), &stop, |r| {
-        returns.push(r.reward)
-    });
+    let l = train_sac(
+        &mut CartPole::default(),
+        &h,
+        1,
+        steps(50_000),
+        &stop,
+        |r, _| returns.push(r.reward),
+    );
     check(
         "sac",
         (tail_mean(&returns), greedy_eval(|o| l.logits(o))),

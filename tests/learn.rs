@@ -105,7 +105,7 @@ fn learns_the_corridor_with(algo: Algo, hp: ValueHyper) {
         episodes: None,
         env_steps: Some(4000),
     };
-    let learner = train_value(&mut task, &hp, 1, budget, &stop, |_| {});
+    let learner = train_value(&mut task, &hp, 1, budget, &stop, |_, _| {});
     for s in 0..LEN - 1 {
         let mut obs = vec![0.0; LEN];
         obs[s] = 1.0;
@@ -173,7 +173,14 @@ fn same_seed_same_learning() {
             episodes: None,
             env_steps: Some(600),
         };
-        let learner = train_value(&mut task, &small(Algo::Rainbow), 5, budget, &stop, |_| {});
+        let learner = train_value(
+            &mut task,
+            &small(Algo::Rainbow),
+            5,
+            budget,
+            &stop,
+            |_, _| {},
+        );
         learner.q_values(&[1.0, 0.0, 0.0, 0.0])
     };
     assert_eq!(run(), run());
@@ -208,7 +215,7 @@ fn ppo_learns_the_corridor() {
     hp.rollout_steps = 128;
     let mut task = Corridor { pos: 0, steps: 0 };
     let stop = AtomicBool::new(false);
-    let learner = train_ppo(&mut task, &hp, 1, corridor_budget(6000), &stop, |_| {});
+    let learner = train_ppo(&mut task, &hp, 1, corridor_budget(6000), &stop, |_, _| {});
     let p = p_right(|o| learner.logits(o));
     assert!(p.iter().all(|&p| p > 0.9), "PPO: P(right) = {p:?}");
 }
@@ -228,7 +235,7 @@ fn sac_learns_the_corridor() {
     hp.target_entropy_fraction = 0.2;
     let mut task = Corridor { pos: 0, steps: 0 };
     let stop = AtomicBool::new(false);
-    let learner = train_sac(&mut task, &hp, 1, corridor_budget(4000), &stop, |_| {});
+    let learner = train_sac(&mut task, &hp, 1, corridor_budget(4000), &stop, |_, _| {});
     let p = p_right(|o| learner.logits(o));
     assert!(
         p.iter().all(|&p| p > 0.8),

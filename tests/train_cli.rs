@@ -252,3 +252,119 @@ fn ctrl_c_stops_cleanly_and_keeps_what_was_learnt() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn checkpoints_are_the_policy_of_their_episode_and_select_keeps_the_best() {
+    let dir = scratch("checkpoints");
+    let hyper = quick_hyper(Algo::Rainbow, &dir);
+    let train = |out: &Path, episodes: &str, extra: &[&str]| {
+        let mut args = vec![
+            "train",
+            "--algo",
+            "rainbow",
+            "--episodes",
+            episodes,
+            "--max-steps",
+            "120",
+            "--seed",
+            "3",
+            "--out",
+            out.to_str().unwrap(),
+            "--hyper",
+            hyper.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        ok(run(&args));
+    };
+    let (long, short) = (dir.join("long"), dir.join("short"));
+    train(&long, "4", &["--checkpoint-every", "2"]);
+    train(&short, "2", &[]);
+    let read = |p: PathBuf| std::fs::read(p).unwrap();
+    let ckpt = long.join("checkpoints");
+    let mut names: Vec<String> = std::fs::read_dir(&ckpt)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["episode-0002.onnx", "episode-0004.onnx"]);
+    // A checkpoint is exactly what a run stopped at that episode exports.
+    assert_eq!(
+        read(ckpt.join("episode-0002.onnx")),
+        read(short.join("policy.onnx"))
+    );
+    assert_eq!(
+        read(ckpt.join("episode-0004.onnx")),
+        read(long.join("policy.onnx"))
+    );
+    let o = run(&[
+        "train",
+        "--algo",
+        "dqn",
+        "--out",
+        "x",
+        "--checkpoint-every",
+        "0",
+    ]);
+    assert!(!o.status.success());
+
+    // Select among the checkpoints and the two shipped policies.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let files: Vec<PathBuf> = vec![
+        ckpt.join("episode-0002.onnx"),
+        root.join("models/ddqn.onnx"),
+        root.join("models/rainbow.onnx"),
+    ];
+    let chosen = dir.join("chosen.onnx");
+    let mut args = vec!["policy", "select", "--episodes", "3", "--max-steps", "300"];
+    args.extend(files.iter().map(|f| f.to_str().unwrap()));
+    args.extend(["--json", "--out", chosen.to_str().unwrap()]);
+    let report: serde_json::Value = serde_json::from_str(&ok(run(&args))).unwrap();
+    let rows = report["candidates"].as_array().unwrap();
+    assert_eq!(rows.len(), 3);
+    let key = |r: &serde_json::Value| {
+        (
+            r["survived"].as_u64().unwrap(),
+            r["mean"]["reward"].as_f64().unwrap(),
+        )
+    };
+    let mut expected = 0;
+    for (i, r) in rows.iter().enumerate() {
+        if key(r) > key(&rows[expected]) {
+            expected = i;
+        }
+    }
+    assert_eq!(report["selected"], rows[expected]["file"]);
+    assert_eq!(read(chosen.clone()), read(files[expected].clone()));
+    // The scores are sim's own on the same seeds.
+    let sim = ok(run(&[
+        "sim",
+        "--policy",
+        files[1].to_str().unwrap(),
+        "--episodes",
+        "3",
+        "--max-steps",
+        "300",
+        "--seed",
+        "1000",
+        "--json",
+    ]));
+    let sim: serde_json::Value = serde_json::from_str(&sim).unwrap();
+    assert_eq!(rows[1]["mean"], sim["mean"]);
+
+    // A bad candidate fails the command by name and writes nothing.
+    let bad = dir.join("bad.onnx");
+    std::fs::write(&bad, b"not a model").unwrap();
+    let out = dir.join("never.onnx");
+    let o = run(&[
+        "policy",
+        "select",
+        files[2].to_str().unwrap(),
+        bad.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("bad.onnx"), "{err}");
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,12 +1,17 @@
-//! `mini-decision policy inspect FILE` and `policy re-export FILE --out OUT`.
+//! `mini-decision policy inspect FILE`, `policy re-export FILE --out OUT`
+//! and `policy select FILES... --out OUT`.
 
-use super::ModelArgs;
+use super::{ModelArgs, SimWorldArgs};
 use anyhow::{Context, Result, ensure};
 use clap::{Args, Subcommand};
+use mini_decision::env::{DEFAULT_MAX_STEPS, Env, EnvOptions};
+use mini_decision::eval::{Score, best, run_episodes};
+use mini_decision::learn::run::write_atomic;
 use mini_decision::model::{Action, Observation};
 use mini_decision::policy::greedy;
 use mini_decision::policy::onnx::{OnnxPolicy, probe_states};
 use rand::{RngExt, SeedableRng};
+use rayon::prelude::*;
 use std::path::PathBuf;
 
 #[derive(Subcommand)]
@@ -17,6 +22,120 @@ pub enum PolicyCommand {
     /// exporter (the folded graph: faster, the same action values to about
     /// 1e-5), keeping its metadata; the two are compared before OUT is written.
     ReExport(ReExportArgs),
+    /// Evaluate candidate policies (a run's checkpoints, several runs'
+    /// policies) on the same simulated episodes and keep the one that
+    /// survives most, then earns most; use seeds apart from those you report.
+    Select(SelectArgs),
+}
+
+#[derive(Args)]
+pub struct SelectArgs {
+    /// Candidate policy files (e.g. runs/rainbow-0/checkpoints/*.onnx).
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    #[arg(long, default_value_t = 100)]
+    episodes: u32,
+    #[arg(long, default_value_t = DEFAULT_MAX_STEPS)]
+    max_steps: u32,
+    /// Episode i is seeded with seed + i. The default keeps selection apart
+    /// from the model card's evaluation seeds 0-99.
+    #[arg(long, default_value_t = 1000)]
+    seed: u64,
+    /// Copy the selected file here (byte for byte, through a rename).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// One JSON object: every candidate's score and the selected one.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    model: ModelArgs,
+    #[command(flatten)]
+    world: SimWorldArgs,
+}
+
+fn select(args: &SelectArgs) -> Result<()> {
+    ensure!(args.episodes >= 1, "--episodes must be at least 1");
+    ensure!(args.max_steps >= 1, "--max-steps must be at least 1");
+    let model = args.model.load()?;
+    let sim = args.world.load(&model)?;
+    // Every file is loaded and validated before any is evaluated, so that a
+    // bad one fails the command at once.
+    let candidates = args
+        .files
+        .iter()
+        .map(|path| {
+            let bytes =
+                std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+            let policy = OnnxPolicy::from_bytes(&bytes, &path.display().to_string())?;
+            if let Some(w) = policy.model_mismatch(&model) {
+                eprintln!("warning: {w}");
+            }
+            Ok((bytes, policy))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let options = EnvOptions {
+        max_steps: args.max_steps,
+        ..EnvOptions::default()
+    };
+    // Candidates are independent: one per core, each on the same episodes.
+    let scores: Vec<Score> = candidates
+        .into_par_iter()
+        .map(|(_, mut policy)| {
+            let mut env = Env::new(model.clone(), sim.clone(), options);
+            let episodes = run_episodes(&mut env, &mut policy, args.episodes, args.seed, |_, _| {});
+            Score::of(&episodes).expect("at least one episode")
+        })
+        .collect();
+    let chosen = best(&scores).expect("at least one candidate");
+    if let Some(out) = &args.out {
+        let bytes = std::fs::read(&args.files[chosen])
+            .with_context(|| format!("reading {}", args.files[chosen].display()))?;
+        write_atomic(out, &bytes)?;
+    }
+    if args.json {
+        let rows: Vec<serde_json::Value> = args
+            .files
+            .iter()
+            .zip(&scores)
+            .map(|(f, s)| serde_json::json!({"file": f, "survived": s.survived, "mean": s.mean}))
+            .collect();
+        let report = serde_json::json!({
+            "episodes": args.episodes,
+            "seed": args.seed,
+            "max_steps": args.max_steps,
+            "candidates": rows,
+            "selected": args.files[chosen],
+        });
+        println!("{report}");
+        return Ok(());
+    }
+    println!(
+        "{} episodes each, seeds {}-{}:",
+        args.episodes,
+        args.seed,
+        args.seed + u64::from(args.episodes) - 1
+    );
+    for (i, (f, s)) in args.files.iter().zip(&scores).enumerate() {
+        println!(
+            "{} survived {:>3}/{}  reward {:>8.2}  physiological {:>6.2}  social {:>6.2}  {}",
+            if i == chosen { "*" } else { " " },
+            s.survived,
+            args.episodes,
+            s.mean.reward,
+            s.mean.physiological_wellbeing,
+            s.mean.social_wellbeing,
+            f.display()
+        );
+    }
+    match &args.out {
+        Some(out) => println!(
+            "selected {} -> {}",
+            args.files[chosen].display(),
+            out.display()
+        ),
+        None => println!("selected {}", args.files[chosen].display()),
+    }
+    Ok(())
 }
 
 #[derive(Args)]
@@ -109,6 +228,7 @@ pub fn run(cmd: &PolicyCommand) -> Result<()> {
     let args = match cmd {
         PolicyCommand::Inspect(args) => args,
         PolicyCommand::ReExport(args) => return re_export(args),
+        PolicyCommand::Select(args) => return select(args),
     };
     let policy = OnnxPolicy::load(&args.file)?;
     let model = args.model.load()?;

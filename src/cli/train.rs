@@ -25,6 +25,10 @@ pub struct TrainArgs {
     /// Output directory (created if missing; its files are replaced).
     #[arg(long)]
     out: PathBuf,
+    /// Also write the policy every N episodes, to OUT/checkpoints/episode-NNNN.onnx
+    /// (`policy select` picks one of them afterwards).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    checkpoint_every: Option<u32>,
     /// Hyperparameters instead of the preset config/algorithms/<algo>.yaml.
     #[arg(long, value_name = "FILE")]
     hyper: Option<PathBuf>,
@@ -79,6 +83,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         max_steps: args.max_steps,
         seed: args.seed,
         out: args.out.clone(),
+        checkpoint_every: args.checkpoint_every,
     };
     let summary = train_run(&spec, model, sim, &stop, |r| {
         let m = r.metrics.expect("Mini metrics");

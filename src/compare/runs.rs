@@ -68,6 +68,7 @@ impl Sweep {
             max_steps: self.max_steps,
             seed,
             out: Self::run_dir(out, algo, seed),
+            checkpoint_every: None,
         }
     }
 

@@ -6,6 +6,7 @@ use super::replay::{Batch, NStep, Replay, Sampling, StepEnd};
 use super::task::{Task, normaliser, training_seed};
 use super::value::{UpdateStats, ValueLearner};
 use crate::env::EpisodeSummary;
+use crate::policy::export::PolicyGraph;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -39,6 +40,26 @@ pub struct EpisodeRecord {
     pub metrics: Option<EpisodeSummary>,
     /// Mean loss of the episode's updates (0 before learning starts).
     pub loss: f32,
+}
+
+/// A learner's current policy, as a run sees it after each episode: the
+/// noise-free network to export (at the end, or as a checkpoint).
+pub trait Snapshot {
+    /// The greedy network, with the input normalisation `shift` / `scale`.
+    fn graph(&self, shift: &[f32], scale: &[f32]) -> PolicyGraph;
+    /// Gradient steps taken.
+    fn updates(&self) -> u64;
+}
+
+impl Snapshot for ValueLearner {
+    fn graph(&self, shift: &[f32], scale: &[f32]) -> PolicyGraph {
+        let support = self.support().map(|s| s.atoms.as_slice());
+        self.network().to_graph(shift, scale, support)
+    }
+
+    fn updates(&self) -> u64 {
+        ValueLearner::updates(self)
+    }
 }
 
 /// Counts a run's steps and episodes, and makes each finished episode's
@@ -133,7 +154,7 @@ impl ValueHyper {
 }
 
 /// A learner that acts, then learns from replayed transitions.
-pub trait OffPolicy {
+pub trait OffPolicy: Snapshot {
     /// The behaviour policy's action, `env_steps` into training.
     fn explore(&mut self, obs: &[f32], env_steps: u64) -> usize;
     fn learn(&mut self, batch: &Batch) -> UpdateStats;
@@ -157,7 +178,7 @@ pub fn train_value(
     seed: u64,
     budget: Budget,
     stop: &AtomicBool,
-    on_episode: impl FnMut(&EpisodeRecord),
+    on_episode: impl FnMut(&EpisodeRecord, &dyn Snapshot),
 ) -> ValueLearner {
     let mut learner = ValueLearner::new(hp, task.obs_dim(), task.n_actions(), seed);
     train_off_policy(
@@ -181,7 +202,7 @@ pub fn train_off_policy(
     seed: u64,
     budget: Budget,
     stop: &AtomicBool,
-    mut on_episode: impl FnMut(&EpisodeRecord),
+    mut on_episode: impl FnMut(&EpisodeRecord, &dyn Snapshot),
 ) {
     let normalise = normaliser(task);
     let sampling = match &lp.prioritized {
@@ -231,7 +252,7 @@ pub fn train_off_policy(
             }
         };
         let Some(metrics) = metrics else { break };
-        on_episode(&progress.end_episode(metrics));
+        on_episode(&progress.end_episode(metrics), &*learner);
         obs = normalise(&task.reset(None));
     }
 }

@@ -7,9 +7,10 @@
 
 use super::hyper::PpoHyper;
 use super::nets::{QNet, QNetSpec, adam, learner_setup, sample_index, tensor2, to_vec};
-use super::offpolicy::{Budget, EpisodeRecord, Progress};
+use super::offpolicy::{Budget, EpisodeRecord, Progress, Snapshot};
 use super::task::{Task, normaliser, training_seed};
 use super::value::softmax;
+use crate::policy::export::PolicyGraph;
 use burn::module::Module;
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::activation::log_softmax;
@@ -210,6 +211,16 @@ impl PpoLearner {
     }
 }
 
+impl Snapshot for PpoLearner {
+    fn graph(&self, shift: &[f32], scale: &[f32]) -> PolicyGraph {
+        self.network().to_graph(shift, scale, None)
+    }
+
+    fn updates(&self) -> u64 {
+        PpoLearner::updates(self)
+    }
+}
+
 /// Trains until the budget is spent or `stop` is raised; the episode under
 /// way then, and its unfinished rollout, are dropped.
 pub fn train_ppo(
@@ -218,7 +229,7 @@ pub fn train_ppo(
     seed: u64,
     budget: Budget,
     stop: &AtomicBool,
-    mut on_episode: impl FnMut(&EpisodeRecord),
+    mut on_episode: impl FnMut(&EpisodeRecord, &dyn Snapshot),
 ) -> PpoLearner {
     let normalise = normaliser(task);
     let mut learner = PpoLearner::new(hp, task.obs_dim(), task.n_actions(), seed);
@@ -250,7 +261,7 @@ pub fn train_ppo(
             rollout.ends.push(s.terminated || s.truncated);
             obs = next;
             if s.terminated || s.truncated {
-                on_episode(&progress.end_episode(s.metrics));
+                on_episode(&progress.end_episode(s.metrics), &learner);
                 obs = normalise(&task.reset(None));
             }
         }

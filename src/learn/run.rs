@@ -4,7 +4,7 @@
 
 use super::algo::Algo;
 use super::hyper::Hyper;
-use super::offpolicy::{Budget, EpisodeRecord, train_value};
+use super::offpolicy::{Budget, EpisodeRecord, Snapshot, train_value};
 use super::ppo::train_ppo;
 use super::sac::train_sac;
 use super::task::{MINI_SCALE, MiniTask, Task};
@@ -31,6 +31,9 @@ pub struct RunSpec {
     pub max_steps: u32,
     pub seed: u64,
     pub out: PathBuf,
+    /// Also write the policy after every so many episodes, to
+    /// `checkpoints/episode-NNNN.onnx` (for selecting one afterwards).
+    pub checkpoint_every: Option<u32>,
 }
 
 /// The effective configuration, as written to `hyperparameters.yaml`.
@@ -95,6 +98,32 @@ fn csv_row(r: &EpisodeRecord) -> String {
     )
 }
 
+/// `checkpoints/`' file name of the policy after `episode` episodes.
+pub fn checkpoint_name(episode: u32) -> String {
+    format!("episode-{episode:04}.onnx")
+}
+
+/// The metadata of a run's policy file after `episodes` episodes.
+fn policy_metadata(
+    spec: &RunSpec,
+    model: &Model,
+    episodes: u32,
+    env_steps: u64,
+) -> [(&'static str, String); 7] {
+    [
+        ("algorithm", spec.algo.name().to_string()),
+        ("seed", spec.seed.to_string()),
+        ("episodes", episodes.to_string()),
+        ("env_steps", env_steps.to_string()),
+        ("max_steps", spec.max_steps.to_string()),
+        ("model_config_sha256", model.config_sha256().to_string()),
+        (
+            "observation",
+            format!("{OBS_SIZE} raw units, SPEC section 3"),
+        ),
+    ]
+}
+
 /// Trains, writing the directory as it goes: `metrics.csv` grows a flushed
 /// row per episode; the policy and summary are written at the end, also
 /// when `stop` cut the run short.
@@ -138,54 +167,51 @@ pub fn train_run(
         env_steps: None,
     };
     let mut records: Vec<EpisodeRecord> = Vec::new();
-    let mut io_error = None;
-    let record = |r: &EpisodeRecord| {
-        let res = writeln!(csv, "{}", csv_row(r)).and_then(|_| csv.flush());
+    let mut io_error: Option<anyhow::Error> = None;
+    let (shift, scale) = task.normalisation();
+    debug_assert_eq!(scale.as_slice(), MINI_SCALE.as_slice());
+    let checkpoints = spec.out.join("checkpoints");
+    if spec.checkpoint_every.is_some() {
+        fs::create_dir_all(&checkpoints)
+            .with_context(|| format!("creating {}", checkpoints.display()))?;
+    }
+    let mut record = |r: &EpisodeRecord, learner: &dyn Snapshot| {
+        let res = writeln!(csv, "{}", csv_row(r))
+            .and_then(|_| csv.flush())
+            .with_context(|| format!("writing {}", csv_path.display()));
+        let res = res.and_then(|_| match spec.checkpoint_every {
+            Some(k) if r.episode % k == 0 => {
+                let graph = learner.graph(&shift, &scale);
+                let meta = policy_metadata(spec, &model, r.episode, r.env_steps);
+                let path = checkpoints.join(checkpoint_name(r.episode));
+                write_atomic(&path, &graph.to_onnx(&meta))
+            }
+            _ => Ok(()),
+        });
         if let Err(e) = res {
             io_error.get_or_insert(e);
         }
         records.push(*r);
         on_episode(r);
     };
-    let (shift, scale) = task.normalisation();
-    debug_assert_eq!(scale.as_slice(), MINI_SCALE.as_slice());
     let (seed, task) = (spec.seed, &mut task);
     // Value nets export their expected action values; PPO's and SAC's
     // actors their logits, whose argmax is the policy's mode.
-    let (graph, updates) = match &spec.hyper {
-        Hyper::Value(hp) => {
-            let l = train_value(task, hp, seed, budget, stop, record);
-            let support = l.support().map(|s| s.atoms.as_slice());
-            (l.network().to_graph(&shift, &scale, support), l.updates())
-        }
-        Hyper::Ppo(hp) => {
-            let l = train_ppo(task, hp, seed, budget, stop, record);
-            (l.network().to_graph(&shift, &scale, None), l.updates())
-        }
-        Hyper::Sac(hp) => {
-            let l = train_sac(task, hp, seed, budget, stop, record);
-            (l.network().to_graph(&shift, &scale, None), l.updates())
-        }
+    let learner: Box<dyn Snapshot> = match &spec.hyper {
+        Hyper::Value(hp) => Box::new(train_value(task, hp, seed, budget, stop, &mut record)),
+        Hyper::Ppo(hp) => Box::new(train_ppo(task, hp, seed, budget, stop, &mut record)),
+        Hyper::Sac(hp) => Box::new(train_sac(task, hp, seed, budget, stop, &mut record)),
     };
     if let Some(e) = io_error {
-        return Err(e).with_context(|| format!("writing {}", csv_path.display()));
+        return Err(e);
     }
 
     let episodes = records.len() as u32;
     let env_steps = records.last().map_or(0, |r| r.env_steps);
-    let metadata = [
-        ("algorithm", spec.algo.name().to_string()),
-        ("seed", spec.seed.to_string()),
-        ("episodes", episodes.to_string()),
-        ("env_steps", env_steps.to_string()),
-        ("max_steps", spec.max_steps.to_string()),
-        ("model_config_sha256", model.config_sha256().to_string()),
-        (
-            "observation",
-            format!("{OBS_SIZE} raw units, SPEC section 3"),
-        ),
-    ];
+    let updates = learner.updates();
+    let metadata = policy_metadata(spec, &model, episodes, env_steps);
     let policy_path = spec.out.join("policy.onnx");
+    let graph = learner.graph(&shift, &scale);
     write_atomic(&policy_path, &graph.to_onnx(&metadata))?;
 
     let tail = &records[records.len().saturating_sub(10)..];

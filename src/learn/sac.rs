@@ -12,10 +12,11 @@
 
 use super::hyper::SacHyper;
 use super::nets::{QNet, QNetSpec, adam, learner_setup, sample_index, tensor2, to_vec};
-use super::offpolicy::{Budget, EpisodeRecord, OffPolicy, ReplayLoop, train_off_policy};
+use super::offpolicy::{Budget, EpisodeRecord, OffPolicy, ReplayLoop, Snapshot, train_off_policy};
 use super::replay::Batch;
 use super::task::Task;
 use super::value::{UpdateStats, softmax};
+use crate::policy::export::PolicyGraph;
 use burn::module::{Module, Param};
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::activation::log_softmax;
@@ -265,13 +266,23 @@ impl SacHyper {
     }
 }
 
+impl Snapshot for SacLearner {
+    fn graph(&self, shift: &[f32], scale: &[f32]) -> PolicyGraph {
+        self.network().to_graph(shift, scale, None)
+    }
+
+    fn updates(&self) -> u64 {
+        SacLearner::updates(self)
+    }
+}
+
 pub fn train_sac(
     task: &mut dyn Task,
     hp: &SacHyper,
     seed: u64,
     budget: Budget,
     stop: &AtomicBool,
-    on_episode: impl FnMut(&EpisodeRecord),
+    on_episode: impl FnMut(&EpisodeRecord, &dyn Snapshot),
 ) -> SacLearner {
     let mut learner = SacLearner::new(hp, task.obs_dim(), task.n_actions(), seed);
     train_off_policy(
