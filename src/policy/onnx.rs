@@ -13,8 +13,8 @@ use tract_onnx::pb::{
     self, tensor_proto::DataType, tensor_shape_proto::dimension::Value as Dim, type_proto,
 };
 use tract_onnx::prelude::{
-    Datum, Framework, InferenceFact, InferenceModelExt, IntoRunnable, IntoTensor, TValue, TVec,
-    Tensor, TypedRunnableModel, TypedSimpleState, tvec,
+    Datum, Framework, InferenceFact, InferenceModelExt, IntoRunnable, TValue, TVec, Tensor,
+    TypedRunnableModel, TypedSimpleState, tvec,
 };
 
 const ACTIONS: usize = Action::COUNT;
@@ -288,44 +288,60 @@ impl OnnxPolicy {
             .single
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
-        let out = self.run(|input| state.run(input), obs, 1)?;
         let mut v = [0.0; ACTIONS];
-        v.copy_from_slice(&out);
+        self.run(
+            |input| state.run(input),
+            obs,
+            1,
+            |out| v.copy_from_slice(out),
+        )?;
         Ok(v)
     }
 
     /// Action values of `n` states (row-major `[n, 11]` in, `[n, 10]` out).
     pub fn action_values_batch(&self, obs: &[f32]) -> Result<Vec<f32>, PolicyError> {
         let n = obs.len() / OBS_SIZE;
-        self.run(|input| self.batched.run(input), obs, n)
+        let mut v = Vec::new();
+        self.run(
+            |input| self.batched.run(input),
+            obs,
+            n,
+            |out| v.extend_from_slice(out),
+        )?;
+        Ok(v)
     }
 
+    /// Runs `plan` on `n` states and hands the `[n, 10]` values to `take`:
+    /// one allocation for the input, none for the output, on the tick's path.
     fn run(
         &self,
         mut plan: impl FnMut(TVec<TValue>) -> tract_onnx::prelude::TractResult<TVec<TValue>>,
         obs: &[f32],
         n: usize,
-    ) -> Result<Vec<f32>, PolicyError> {
+        take: impl FnOnce(&[f32]),
+    ) -> Result<(), PolicyError> {
         let fail = |problem: String| PolicyError {
             origin: self.origin.clone(),
             problem,
         };
-        let input: Tensor =
-            tract_onnx::prelude::tract_ndarray::Array2::from_shape_vec((n, OBS_SIZE), obs.to_vec())
-                .map_err(|e| fail(format!("bad input: {e}")))?
-                .into_tensor();
+        let input = Tensor::from_shape(&[n, OBS_SIZE], obs)
+            .map_err(|e| fail(format!("bad input: {e:#}")))?;
         let out = plan(tvec!(TValue::from(input)))
             .map_err(|e| fail(format!("inference failed: {e:#}")))?;
+        if out[0].shape() != [n, ACTIONS] {
+            return Err(fail(format!(
+                "output shape {:?}, expected [{n}, {ACTIONS}]",
+                out[0].shape()
+            )));
+        }
         let view = out[0]
             .to_plain_array_view::<f32>()
             .map_err(|e| fail(format!("output: {e:#}")))?;
-        if view.shape() != [n, ACTIONS] {
-            return Err(fail(format!(
-                "output shape {:?}, expected [{n}, {ACTIONS}]",
-                view.shape()
-            )));
+        match view.as_slice() {
+            Some(values) => take(values),
+            None => take(&view.iter().copied().collect::<Vec<_>>()),
         }
-        Ok(view.iter().copied().collect())
+        Ok(())
     }
 }
 
