@@ -5,14 +5,14 @@
 //!    changing inputs: the decision loop's tick (model step + inference) and
 //!    the CDR serialisation of its outputs, p50/p99/max, beside inference
 //!    alone as the baseline (same process, same states);
-//! 2. the running node at 2 Hz on real DDS for 20 s: resident memory and the
-//!    CPU share of one core.
+//! 2. the `mini-decision node` binary at 2 Hz on real DDS, from outside:
+//!    resident memory (anonymous and file-backed) and the CPU share of one
+//!    core over 40 s.
 
 use mini_decision::decision::{DecisionLoop, Input, InputConfig};
 use mini_decision::model::{Model, ModelConfig};
 use mini_decision::policy::onnx::OnnxPolicy;
-use mini_decision::ros::args::RosArgs;
-use mini_decision::ros::{cdr, msg, node, params::NodeConfig};
+use mini_decision::ros::{cdr, msg};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
@@ -121,55 +121,61 @@ fn per_tick() {
     );
 }
 
-/// Resident memory (kB) and CPU time (s) of this process, from /proc.
-fn usage() -> Option<(u64, f64)> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let rss = status
-        .lines()
-        .find(|l| l.starts_with("VmRSS:"))?
-        .split_whitespace()
-        .nth(1)?
-        .parse()
-        .ok()?;
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+/// Resident memory (total, anonymous, file-backed; kB) and CPU time (s)
+/// of process `pid`, from /proc.
+fn usage(pid: u32) -> Option<([u64; 3], f64)> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let kb = |key: &str| -> Option<u64> {
+        status
+            .lines()
+            .find(|l| l.starts_with(key))?
+            .split_whitespace()
+            .nth(1)?
+            .parse()
+            .ok()
+    };
+    let rss = [kb("VmRSS:")?, kb("RssAnon:")?, kb("RssFile:")?];
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
     let fields: Vec<&str> = stat.rsplit(')').next()?.split_whitespace().collect();
     // utime and stime are fields 14 and 15 (1-based), 12 and 13 after the ')'.
     let ticks: f64 = fields[11].parse::<f64>().ok()? + fields[12].parse::<f64>().ok()?;
     Some((rss, ticks / 100.0))
 }
 
+/// The product itself: `mini-decision node` as `ros2 run` starts it, on
+/// real DDS, measured from outside between its 10th and 50th second (the
+/// start-up's loading and optimising of the policy left out of the CPU share).
 fn running_node() {
     let dir = std::env::temp_dir().join(format!("mini-bench-{}", std::process::id()));
-    let cfg = NodeConfig {
-        state_file: dir.join("state.json").display().to_string(),
-        ..NodeConfig::default()
-    };
-    let seconds = 20u64;
-    let opts = node::RunOptions {
-        config: cfg,
-        ros: RosArgs::default(),
-        domain_id: 199,
-        discovery: node::DiscoveryRange::Localhost,
-        max_ticks: Some(seconds * 2),
-        status_line: false,
-        record: None,
-    };
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .unwrap();
-    let before = usage();
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_mini-decision"))
+        .args(["node", "--ros-args", "-p"])
+        .arg(format!("state_file:={}", dir.join("state.json").display()))
+        .env("ROS_DOMAIN_ID", "199")
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("the mini-decision binary runs");
+    std::thread::sleep(Duration::from_secs(10));
+    let before = usage(child.id());
     let wall = Instant::now();
-    let summary = rt
-        .block_on(node::run(opts, std::future::pending()))
-        .unwrap();
+    std::thread::sleep(Duration::from_secs(40));
+    let after = usage(child.id());
     let wall = wall.elapsed().as_secs_f64();
-    let after = usage();
+    // SIGTERM, as systemd stops it.
+    let _ = std::process::Command::new("kill")
+        .arg(child.id().to_string())
+        .status();
+    let _ = child.wait();
     match (before, after) {
-        (Some((_, c0)), Some((rss, c1))) => println!(
-            "running node at 2 Hz on DDS (domain 199), {} ticks in {wall:.1} s: RSS {:.1} MB, CPU {:.2}% of one core",
-            summary.ticks,
+        (Some((_, c0)), Some(([rss, anon, file], c1))) => println!(
+            "running node (`mini-decision node`, 2 Hz, DDS domain 199), {wall:.0} s: \
+             RSS {:.1} MB ({:.1} MB anonymous, {:.1} MB file-backed: code and read-only data), \
+             CPU {:.2}% of one core",
             rss as f64 / 1024.0,
+            anon as f64 / 1024.0,
+            file as f64 / 1024.0,
             100.0 * (c1 - c0) / wall
         ),
         _ => println!("running node: /proc not readable here"),

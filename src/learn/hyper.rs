@@ -49,6 +49,10 @@ pub struct ValueHyper {
     /// Table 5's value, kept for the record when it differs (see the preset).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub article_learning_rate: Option<f64>,
+    /// Optional linear decay of the learning rate, so that late updates
+    /// settle the greedy policy instead of moving it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub learning_rate_decay: Option<LearningRateDecay>,
     pub adam_eps: f64,
     pub gamma: f64,
     /// Table 5's discount, kept for the record when it differs.
@@ -82,7 +86,28 @@ pub struct ValueHyper {
     pub loss: Loss,
 }
 
+/// From `learning_rate` down to `end` over the first `updates` updates, then `end`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearningRateDecay {
+    pub end: f64,
+    pub updates: u64,
+}
+
 impl ValueHyper {
+    /// The learning rate of update number `update` (0-based).
+    pub fn learning_rate_at(&self, update: u64) -> f64 {
+        match self.learning_rate_decay {
+            Some(d) => Linear {
+                start: self.learning_rate,
+                end: d.end,
+                steps: d.updates,
+            }
+            .at(update),
+            None => self.learning_rate,
+        }
+    }
+
     pub fn from_yaml(text: &str, origin: &str) -> Result<Self, ConfigError> {
         parse_validated(text, origin, Self::validate)
     }
@@ -94,6 +119,9 @@ impl ValueHyper {
     fn validate(&self) -> Result<(), (String, String)> {
         let mut c = crate::model::config::Checks::default();
         c.range("learning_rate", self.learning_rate, 1e-9, 10.0);
+        if let Some(d) = &self.learning_rate_decay {
+            c.range("learning_rate_decay.end", d.end, 1e-9, 10.0);
+        }
         c.range("adam_eps", self.adam_eps, 1e-12, 1.0);
         c.range("gamma", self.gamma, 0.0, 1.0);
         c.range("target_update", self.target_update, 1e-6, 1e9);
@@ -299,5 +327,31 @@ impl Hyper {
             Hyper::Value(h) => Some(h),
             _ => None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::algo::Algo;
+
+    #[test]
+    fn the_learning_rate_decays_linearly_then_holds_and_is_checked() {
+        let yaml = Algo::Rainbow.preset_yaml();
+        let plain = ValueHyper::from_yaml(yaml, "rainbow.yaml").unwrap();
+        assert_eq!(plain.learning_rate_at(0), plain.learning_rate);
+        assert_eq!(plain.learning_rate_at(1_000_000), plain.learning_rate);
+        let decaying = yaml.replace(
+            "\nlearning_rate: 5.0e-4\n",
+            "\nlearning_rate: 5.0e-4\nlearning_rate_decay: { end: 1.0e-4, updates: 100 }\n",
+        );
+        let h = ValueHyper::from_yaml(&decaying, "rainbow.yaml").unwrap();
+        assert_eq!(h.learning_rate_at(0), 5.0e-4);
+        assert!((h.learning_rate_at(50) - 3.0e-4).abs() < 1e-15);
+        assert_eq!(h.learning_rate_at(100), 1.0e-4);
+        assert_eq!(h.learning_rate_at(10_000), 1.0e-4);
+        let bad = decaying.replace("end: 1.0e-4", "end: -1.0");
+        let err = ValueHyper::from_yaml(&bad, "rainbow.yaml").unwrap_err();
+        assert!(err.to_string().contains("learning_rate_decay.end"), "{err}");
     }
 }

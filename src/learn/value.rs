@@ -227,9 +227,11 @@ impl ValueLearner {
         let loss = (per_sample * weights).mean();
         let loss_value = to_vec(loss.clone().detach())[0];
         let grads = GradientsParams::from_grads(loss.backward(), &self.online);
-        self.online = self
-            .optim
-            .step(self.hp.learning_rate, self.online.clone(), grads);
+        self.online = self.optim.step(
+            self.hp.learning_rate_at(self.updates),
+            self.online.clone(),
+            grads,
+        );
         self.actor = self.online.valid();
 
         // 4. The target network: Polyak averaging or a periodic hard copy.
