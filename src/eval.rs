@@ -46,13 +46,35 @@ impl Score {
     }
 }
 
-/// The candidate `policy select` keeps: the most episodes survived (the one
-/// thing the robot cannot undo), then the highest mean reward; the first of
-/// equals, so that the order of the candidates settles exact ties.
-pub fn best(scores: &[Score]) -> Option<usize> {
+/// Minimum means a candidate must reach to be selected (acceptance
+/// criteria); `None` accepts anything.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Floors {
+    pub reward: Option<f64>,
+    pub physiological_wellbeing: Option<f64>,
+    pub social_wellbeing: Option<f64>,
+}
+
+impl Floors {
+    pub fn accept(&self, s: &Score) -> bool {
+        let at_least = |floor: Option<f64>, v: f64| floor.is_none_or(|f| v >= f);
+        at_least(self.reward, s.mean.reward)
+            && at_least(self.physiological_wellbeing, s.mean.physiological_wellbeing)
+            && at_least(self.social_wellbeing, s.mean.social_wellbeing)
+    }
+}
+
+/// The candidate `policy select` keeps among those `floors` accept: the
+/// most episodes survived (the one thing the robot cannot undo), then the
+/// highest mean reward; the first of equals, so that the order of the
+/// candidates settles exact ties. `None` when no candidate is accepted.
+pub fn best(scores: &[Score], floors: &Floors) -> Option<usize> {
     let key = |s: &Score| (s.survived, s.mean.reward);
     let mut best: Option<usize> = None;
     for (i, s) in scores.iter().enumerate() {
+        if !floors.accept(s) {
+            continue;
+        }
         if best.is_none_or(|b| key(s) > key(&scores[b])) {
             best = Some(i);
         }
@@ -90,9 +112,38 @@ mod tests {
         let safe_richer = score(&[(1000.0, s), (900.0, s)]);
         assert_eq!(rich_but_dies.survived, 1);
         assert_eq!(safe_richer.mean.reward, 950.0);
-        assert_eq!(best(&[rich_but_dies, safe]), Some(1));
-        assert_eq!(best(&[safe, rich_but_dies, safe_richer]), Some(2));
-        assert_eq!(best(&[safe, safe]), Some(0));
-        assert_eq!(best(&[]), None);
+        let any = Floors::default();
+        assert_eq!(best(&[rich_but_dies, safe], &any), Some(1));
+        assert_eq!(best(&[safe, rich_but_dies, safe_richer], &any), Some(2));
+        assert_eq!(best(&[safe, safe], &any), Some(0));
+        assert_eq!(best(&[], &any), None);
+    }
+
+    #[test]
+    fn floors_leave_out_candidates_below_them() {
+        let s = End::Survived;
+        let low = score(&[(900.0, s), (900.0, s)]);
+        let high = score(&[(1000.0, s), (1000.0, s)]);
+        let dies = score(&[(1000.0, s), (1500.0, End::Deficit(Process::Sleep))]);
+        let floors = |reward| Floors {
+            reward: Some(reward),
+            ..Floors::default()
+        };
+        assert_eq!(best(&[high, low], &floors(950.0)), Some(0));
+        // Survival still ranks first among the accepted...
+        assert_eq!(best(&[dies, low], &floors(800.0)), Some(1));
+        // ...and a floor can leave out the safest.
+        assert_eq!(best(&[low, dies], &floors(950.0)), Some(1));
+        assert_eq!(best(&[low], &floors(950.0)), None);
+        let phys = Floors {
+            physiological_wellbeing: Some(90.5),
+            ..Floors::default()
+        };
+        assert_eq!(best(&[low, high], &phys), None);
+        let social = Floors {
+            social_wellbeing: Some(90.0),
+            ..Floors::default()
+        };
+        assert_eq!(best(&[low, high], &social), Some(1));
     }
 }

@@ -351,10 +351,28 @@ fn checkpoints_are_the_policy_of_their_episode_and_select_keeps_the_best() {
     let sim: serde_json::Value = serde_json::from_str(&sim).unwrap();
     assert_eq!(rows[1]["mean"], sim["mean"]);
 
+    // Floors leave candidates out; none above them is an error, nothing written.
+    let out = dir.join("never.onnx");
+    let floor = format!("{}", rows[2]["mean"]["reward"].as_f64().unwrap() + 1e-3);
+    let mut args = vec!["policy", "select", "--episodes", "3", "--max-steps", "300"];
+    args.extend([files[2].to_str().unwrap(), "--min-reward", &floor]);
+    args.extend(["--out", out.to_str().unwrap()]);
+    let o = run(&args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("no candidate reaches"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    let floor = format!("{}", rows[2]["mean"]["reward"].as_f64().unwrap() - 1e-3);
+    args[8] = &floor;
+    ok(run(&args));
+    assert_eq!(read(out.clone()), read(files[2].clone()));
+    std::fs::remove_file(&out).unwrap();
+
     // A bad candidate fails the command by name and writes nothing.
     let bad = dir.join("bad.onnx");
     std::fs::write(&bad, b"not a model").unwrap();
-    let out = dir.join("never.onnx");
     let o = run(&[
         "policy",
         "select",

@@ -5,7 +5,7 @@ use super::{ModelArgs, SimWorldArgs};
 use anyhow::{Context, Result, ensure};
 use clap::{Args, Subcommand};
 use mini_decision::env::{DEFAULT_MAX_STEPS, Env, EnvOptions};
-use mini_decision::eval::{Score, best, run_episodes};
+use mini_decision::eval::{Floors, Score, best, run_episodes};
 use mini_decision::learn::run::write_atomic;
 use mini_decision::model::{Action, Observation};
 use mini_decision::policy::greedy;
@@ -41,6 +41,15 @@ pub struct SelectArgs {
     /// from the model card's evaluation seeds 0-99.
     #[arg(long, default_value_t = 1000)]
     seed: u64,
+    /// Select only among candidates whose mean reward reaches this.
+    #[arg(long, value_name = "R")]
+    min_reward: Option<f64>,
+    /// ...whose mean physiological well-being reaches this (0-100).
+    #[arg(long, value_name = "P")]
+    min_physiological: Option<f64>,
+    /// ...whose mean social well-being reaches this (0-100).
+    #[arg(long, value_name = "S")]
+    min_social: Option<f64>,
     /// Copy the selected file here (byte for byte, through a rename).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -86,12 +95,13 @@ fn select(args: &SelectArgs) -> Result<()> {
             Score::of(&episodes).expect("at least one episode")
         })
         .collect();
-    let chosen = best(&scores).expect("at least one candidate");
-    if let Some(out) = &args.out {
-        let bytes = std::fs::read(&args.files[chosen])
-            .with_context(|| format!("reading {}", args.files[chosen].display()))?;
-        write_atomic(out, &bytes)?;
-    }
+    let floors = Floors {
+        reward: args.min_reward,
+        physiological_wellbeing: args.min_physiological,
+        social_wellbeing: args.min_social,
+    };
+    let chosen = best(&scores, &floors);
+    let selected = chosen.map(|i| &args.files[i]);
     if args.json {
         let rows: Vec<serde_json::Value> = args
             .files
@@ -104,36 +114,44 @@ fn select(args: &SelectArgs) -> Result<()> {
             "seed": args.seed,
             "max_steps": args.max_steps,
             "candidates": rows,
-            "selected": args.files[chosen],
+            "selected": selected,
         });
         println!("{report}");
-        return Ok(());
-    }
-    println!(
-        "{} episodes each, seeds {}-{}:",
-        args.episodes,
-        args.seed,
-        args.seed + u64::from(args.episodes) - 1
-    );
-    for (i, (f, s)) in args.files.iter().zip(&scores).enumerate() {
+    } else {
         println!(
-            "{} survived {:>3}/{}  reward {:>8.2}  physiological {:>6.2}  social {:>6.2}  {}",
-            if i == chosen { "*" } else { " " },
-            s.survived,
+            "{} episodes each, seeds {}-{}:",
             args.episodes,
-            s.mean.reward,
-            s.mean.physiological_wellbeing,
-            s.mean.social_wellbeing,
-            f.display()
+            args.seed,
+            args.seed + u64::from(args.episodes) - 1
         );
+        for (i, (f, s)) in args.files.iter().zip(&scores).enumerate() {
+            println!(
+                "{} survived {:>3}/{}  reward {:>8.2}  physiological {:>6.2}  social {:>6.2}  {}",
+                if chosen == Some(i) { "*" } else { " " },
+                s.survived,
+                args.episodes,
+                s.mean.reward,
+                s.mean.physiological_wellbeing,
+                s.mean.social_wellbeing,
+                f.display()
+            );
+        }
     }
-    match &args.out {
-        Some(out) => println!(
-            "selected {} -> {}",
-            args.files[chosen].display(),
-            out.display()
-        ),
-        None => println!("selected {}", args.files[chosen].display()),
+    let Some(selected) = selected else {
+        anyhow::bail!(
+            "no candidate reaches the --min-reward / --min-physiological / --min-social floors: nothing selected"
+        );
+    };
+    if let Some(out) = &args.out {
+        let bytes =
+            std::fs::read(selected).with_context(|| format!("reading {}", selected.display()))?;
+        write_atomic(out, &bytes)?;
+    }
+    if !args.json {
+        match &args.out {
+            Some(out) => println!("selected {} -> {}", selected.display(), out.display()),
+            None => println!("selected {}", selected.display()),
+        }
     }
     Ok(())
 }
