@@ -148,26 +148,47 @@ fn usage(pid: u32) -> Option<([u64; 3], f64)> {
 fn running_node() {
     let dir = std::env::temp_dir().join(format!("mini-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_mini-decision"))
-        .args(["node", "--ros-args", "-p"])
-        .arg(format!("state_file:={}", dir.join("state.json").display()))
-        .env("ROS_DOMAIN_ID", "199")
-        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .expect("the mini-decision binary runs");
+    /// Stops the node however the bench ends: SIGTERM first, as systemd
+    /// does, then SIGKILL if it is still there.
+    struct Node(std::process::Child);
+    impl Drop for Node {
+        fn drop(&mut self) {
+            // SAFETY: kill(2) on our own child's pid.
+            unsafe { libc::kill(self.0.id() as libc::pid_t, libc::SIGTERM) };
+            for _ in 0..20 {
+                if matches!(self.0.try_wait(), Ok(Some(_))) {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(100));
+            }
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let mut node = Node(
+        std::process::Command::new(env!("CARGO_BIN_EXE_mini-decision"))
+            .args(["node", "--ros-args", "-p"])
+            .arg(format!("state_file:={}", dir.join("state.json").display()))
+            .env("ROS_DOMAIN_ID", "199")
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("the mini-decision binary runs"),
+    );
+    let mut sample = || {
+        if let Ok(Some(status)) = node.0.try_wait() {
+            panic!("the node exited early: {status}");
+        }
+        usage(node.0.id())
+    };
     std::thread::sleep(Duration::from_secs(10));
-    let before = usage(child.id());
+    let before = sample();
     let wall = Instant::now();
     std::thread::sleep(Duration::from_secs(40));
-    let after = usage(child.id());
+    let after = sample();
     let wall = wall.elapsed().as_secs_f64();
-    // SIGTERM, as systemd stops it.
-    let _ = std::process::Command::new("kill")
-        .arg(child.id().to_string())
-        .status();
-    let _ = child.wait();
+    drop(node);
     match (before, after) {
         (Some((_, c0)), Some(([rss, anon, file], c1))) => println!(
             "running node (`mini-decision node`, 2 Hz, DDS domain 199), {wall:.0} s: \

@@ -91,8 +91,8 @@ mod tests {
         EpisodeSummary {
             reward,
             steps: 10,
-            physiological_wellbeing: 90.0,
-            social_wellbeing: 90.0,
+            physiological_wellbeing: 80.0,
+            social_wellbeing: 95.0,
             social_reward: 0.0,
             social_available: 0.0,
             end,
@@ -135,15 +135,14 @@ mod tests {
         // ...and a floor can leave out the safest.
         assert_eq!(best(&[low, dies], &floors(950.0)), Some(1));
         assert_eq!(best(&[low], &floors(950.0)), None);
-        let phys = Floors {
-            physiological_wellbeing: Some(90.5),
+        // Physiological 80, social 95 in every episode here.
+        let floors = |phys, social| Floors {
+            physiological_wellbeing: Some(phys),
+            social_wellbeing: Some(social),
             ..Floors::default()
         };
-        assert_eq!(best(&[low, high], &phys), None);
-        let social = Floors {
-            social_wellbeing: Some(90.0),
-            ..Floors::default()
-        };
-        assert_eq!(best(&[low, high], &social), Some(1));
+        assert_eq!(best(&[low, high], &floors(80.0, 95.0)), Some(1));
+        assert_eq!(best(&[low, high], &floors(85.0, 90.0)), None);
+        assert_eq!(best(&[low, high], &floors(75.0, 96.0)), None);
     }
 }

@@ -296,16 +296,22 @@ fn checkpoints_are_the_policy_of_their_episode_and_select_keeps_the_best() {
         read(ckpt.join("episode-0004.onnx")),
         read(long.join("policy.onnx"))
     );
+    let never = dir.join("x");
     let o = run(&[
         "train",
         "--algo",
         "dqn",
         "--out",
-        "x",
+        never.to_str().unwrap(),
         "--checkpoint-every",
         "0",
     ]);
-    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--checkpoint-every"),
+        "{err}"
+    );
+    assert!(!never.exists());
 
     // Select among the checkpoints and the two shipped policies.
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -384,5 +390,9 @@ fn checkpoints_are_the_policy_of_their_episode_and_select_keeps_the_best() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("bad.onnx"), "{err}");
     assert!(!out.exists());
+
+    // A rerun into the same directory leaves no checkpoint of the old run.
+    train(&long, "2", &[]);
+    assert!(!ckpt.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }

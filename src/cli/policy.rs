@@ -87,9 +87,10 @@ fn select(args: &SelectArgs) -> Result<()> {
         ..EnvOptions::default()
     };
     // Candidates are independent: one per core, each on the same episodes.
-    let scores: Vec<Score> = candidates
+    let (bytes, policies): (Vec<Vec<u8>>, Vec<OnnxPolicy>) = candidates.into_iter().unzip();
+    let scores: Vec<Score> = policies
         .into_par_iter()
-        .map(|(_, mut policy)| {
+        .map(|mut policy| {
             let mut env = Env::new(model.clone(), sim.clone(), options);
             let episodes = run_episodes(&mut env, &mut policy, args.episodes, args.seed, |_, _| {});
             Score::of(&episodes).expect("at least one episode")
@@ -122,7 +123,7 @@ fn select(args: &SelectArgs) -> Result<()> {
             "{} episodes each, seeds {}-{}:",
             args.episodes,
             args.seed,
-            args.seed + u64::from(args.episodes) - 1
+            args.seed.wrapping_add(u64::from(args.episodes) - 1)
         );
         for (i, (f, s)) in args.files.iter().zip(&scores).enumerate() {
             println!(
@@ -143,9 +144,8 @@ fn select(args: &SelectArgs) -> Result<()> {
         );
     };
     if let Some(out) = &args.out {
-        let bytes =
-            std::fs::read(selected).with_context(|| format!("reading {}", selected.display()))?;
-        write_atomic(out, &bytes)?;
+        // The bytes that were validated and scored, not a second read.
+        write_atomic(out, &bytes[chosen.expect("a selected candidate")])?;
     }
     if !args.json {
         match &args.out {

@@ -120,7 +120,7 @@ impl ValueHyper {
         let mut c = crate::model::config::Checks::default();
         c.range("learning_rate", self.learning_rate, 1e-9, 10.0);
         if let Some(d) = &self.learning_rate_decay {
-            c.range("learning_rate_decay.end", d.end, 1e-9, 10.0);
+            c.range("learning_rate_decay.end", d.end, 1e-9, self.learning_rate);
         }
         c.range("adam_eps", self.adam_eps, 1e-12, 1.0);
         c.range("gamma", self.gamma, 0.0, 1.0);
@@ -350,8 +350,13 @@ mod tests {
         assert!((h.learning_rate_at(50) - 3.0e-4).abs() < 1e-15);
         assert_eq!(h.learning_rate_at(100), 1.0e-4);
         assert_eq!(h.learning_rate_at(10_000), 1.0e-4);
-        let bad = decaying.replace("end: 1.0e-4", "end: -1.0");
-        let err = ValueHyper::from_yaml(&bad, "rainbow.yaml").unwrap_err();
-        assert!(err.to_string().contains("learning_rate_decay.end"), "{err}");
+        for end in ["-1.0", "1.0e-3"] {
+            let bad = decaying.replace("end: 1.0e-4", &format!("end: {end}"));
+            let err = ValueHyper::from_yaml(&bad, "rainbow.yaml").unwrap_err();
+            assert!(
+                err.to_string().contains("learning_rate_decay.end"),
+                "{end}: {err}"
+            );
+        }
     }
 }

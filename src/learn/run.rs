@@ -17,7 +17,7 @@ use std::fs::{self, File};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 pub const METRICS_HEADER: &str =
     "episode,reward,steps,physiological_wellbeing,social_wellbeing,social_reward,env_steps,wall_s";
@@ -134,6 +134,10 @@ pub fn train_run(
     stop: &AtomicBool,
     mut on_episode: impl FnMut(&EpisodeRecord),
 ) -> Result<RunSummary> {
+    anyhow::ensure!(
+        spec.checkpoint_every != Some(0),
+        "checkpoint_every must be at least 1"
+    );
     fs::create_dir_all(&spec.out).with_context(|| format!("creating {}", spec.out.display()))?;
     let effective = Effective {
         algorithm: spec.algo.name(),
@@ -170,7 +174,13 @@ pub fn train_run(
     let mut io_error: Option<anyhow::Error> = None;
     let (shift, scale) = task.normalisation();
     debug_assert_eq!(scale.as_slice(), MINI_SCALE.as_slice());
+    // An earlier run's checkpoints in the same directory would pass for
+    // this run's (`policy select` takes them by name): they go first.
     let checkpoints = spec.out.join("checkpoints");
+    if checkpoints.exists() {
+        fs::remove_dir_all(&checkpoints)
+            .with_context(|| format!("removing the old {}", checkpoints.display()))?;
+    }
     if spec.checkpoint_every.is_some() {
         fs::create_dir_all(&checkpoints)
             .with_context(|| format!("creating {}", checkpoints.display()))?;
@@ -189,6 +199,8 @@ pub fn train_run(
             _ => Ok(()),
         });
         if let Err(e) = res {
+            // A full disk: stop now rather than train for hours to no file.
+            stop.store(true, Ordering::Relaxed);
             io_error.get_or_insert(e);
         }
         records.push(*r);
@@ -202,17 +214,25 @@ pub fn train_run(
         Hyper::Ppo(hp) => Box::new(train_ppo(task, hp, seed, budget, stop, &mut record)),
         Hyper::Sac(hp) => Box::new(train_sac(task, hp, seed, budget, stop, &mut record)),
     };
-    if let Some(e) = io_error {
-        return Err(e);
-    }
-
     let episodes = records.len() as u32;
     let env_steps = records.last().map_or(0, |r| r.env_steps);
     let updates = learner.updates();
     let metadata = policy_metadata(spec, &model, episodes, env_steps);
     let policy_path = spec.out.join("policy.onnx");
     let graph = learner.graph(&shift, &scale);
-    write_atomic(&policy_path, &graph.to_onnx(&metadata))?;
+    // Written even after a failed write, so that what was learnt is kept
+    // if there is room for it.
+    let written = write_atomic(&policy_path, &graph.to_onnx(&metadata));
+    if let Some(e) = io_error {
+        return Err(e.context(match written {
+            Ok(()) => format!(
+                "training stopped after {episodes} episodes; {} holds the policy so far",
+                policy_path.display()
+            ),
+            Err(_) => format!("training stopped after {episodes} episodes"),
+        }));
+    }
+    written?;
 
     let tail = &records[records.len().saturating_sub(10)..];
     let last10 = (!tail.is_empty()).then(|| {
