@@ -49,13 +49,17 @@ fn quick_hyper(algo: Algo, dir: &Path) -> PathBuf {
 }
 
 fn train(algo: Algo, dir: &Path, out: &Path) -> String {
-    let hyper = quick_hyper(algo, dir);
-    ok(run(&[
+    train_with(algo, &quick_hyper(algo, dir), "3", out, &[])
+}
+
+/// A short run (120 steps per episode, seed 3) with the given hyperparameters.
+fn train_with(algo: Algo, hyper: &Path, episodes: &str, out: &Path, extra: &[&str]) -> String {
+    let mut args = vec![
         "train",
         "--algo",
         algo.name(),
         "--episodes",
-        "3",
+        episodes,
         "--max-steps",
         "120",
         "--seed",
@@ -64,7 +68,9 @@ fn train(algo: Algo, dir: &Path, out: &Path) -> String {
         out.to_str().unwrap(),
         "--hyper",
         hyper.to_str().unwrap(),
-    ]))
+    ];
+    args.extend_from_slice(extra);
+    ok(run(&args))
 }
 
 #[test]
@@ -258,23 +264,7 @@ fn checkpoints_are_the_policy_of_their_episode_and_select_keeps_the_best() {
     let dir = scratch("checkpoints");
     let hyper = quick_hyper(Algo::Rainbow, &dir);
     let train = |out: &Path, episodes: &str, extra: &[&str]| {
-        let mut args = vec![
-            "train",
-            "--algo",
-            "rainbow",
-            "--episodes",
-            episodes,
-            "--max-steps",
-            "120",
-            "--seed",
-            "3",
-            "--out",
-            out.to_str().unwrap(),
-            "--hyper",
-            hyper.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        ok(run(&args));
+        train_with(Algo::Rainbow, &hyper, episodes, out, extra);
     };
     let (long, short) = (dir.join("long"), dir.join("short"));
     train(&long, "4", &["--checkpoint-every", "2"]);

@@ -102,7 +102,6 @@ fn select(args: &SelectArgs) -> Result<()> {
         social_wellbeing: args.min_social,
     };
     let chosen = best(&scores, &floors);
-    let selected = chosen.map(|i| &args.files[i]);
     if args.json {
         let rows: Vec<serde_json::Value> = args
             .files
@@ -115,7 +114,7 @@ fn select(args: &SelectArgs) -> Result<()> {
             "seed": args.seed,
             "max_steps": args.max_steps,
             "candidates": rows,
-            "selected": selected,
+            "selected": chosen.map(|i| &args.files[i]),
         });
         println!("{report}");
     } else {
@@ -138,14 +137,15 @@ fn select(args: &SelectArgs) -> Result<()> {
             );
         }
     }
-    let Some(selected) = selected else {
+    let Some(chosen) = chosen else {
         anyhow::bail!(
             "no candidate reaches the --min-reward / --min-physiological / --min-social floors: nothing selected"
         );
     };
+    let selected = &args.files[chosen];
     if let Some(out) = &args.out {
         // The bytes that were validated and scored, not a second read.
-        write_atomic(out, &bytes[chosen.expect("a selected candidate")])?;
+        write_atomic(out, &bytes[chosen])?;
     }
     if !args.json {
         match &args.out {

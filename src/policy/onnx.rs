@@ -334,13 +334,11 @@ impl OnnxPolicy {
                 out[0].shape()
             )));
         }
-        let view = out[0]
-            .to_plain_array_view::<f32>()
+        let values = out[0]
+            .try_as_plain_ram()
+            .and_then(|v| v.as_slice::<f32>())
             .map_err(|e| fail(format!("output: {e:#}")))?;
-        match view.as_slice() {
-            Some(values) => take(values),
-            None => take(&view.iter().copied().collect::<Vec<_>>()),
-        }
+        take(values);
         Ok(())
     }
 }
