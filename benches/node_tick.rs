@@ -4,7 +4,8 @@
 //! 1. per tick, over 100,000 ticks with the shipped Rainbow policy and
 //!    changing inputs: the decision loop's tick (model step + inference) and
 //!    the CDR serialisation of its outputs, p50/p99/max, beside inference
-//!    alone as the baseline (same process, same states);
+//!    alone as the baseline (same process, same states), and the tick
+//!    with cold caches, as it mostly runs at 2 Hz;
 //! 2. the `mini-decision node` binary at 2 Hz on real DDS, from outside:
 //!    resident memory (anonymous and file-backed) and the CPU share of one
 //!    core over 40 s.
@@ -17,6 +18,7 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 const TICKS: usize = 100_000;
+const COLD_TICKS: usize = 5_000;
 const S: i64 = 1_000_000_000;
 
 fn percentiles(mut v: Vec<Duration>) -> String {
@@ -79,8 +81,11 @@ fn per_tick() {
         "/models/ddqn.onnx"
     )))
     .unwrap();
-    let mut small_infer = Vec::new();
-    let (mut tick, mut ser, mut infer) = (Vec::new(), Vec::new(), Vec::new());
+    // Each measured in its own loop over the same states: interleaved, the
+    // three nets (two copies of the Rainbow's 0.5 MB of weights) evicted one
+    // another from the 512 KB L2 every tick, which the node never does.
+    let (mut tick, mut ser) = (Vec::with_capacity(TICKS), Vec::with_capacity(TICKS));
+    let mut states = Vec::with_capacity(TICKS);
     for k in 0..TICKS {
         let now = k as i64 * S / 2;
         for i in inputs(k, now) {
@@ -93,16 +98,41 @@ fn per_tick() {
             + out.command.as_ref().map_or(0, |c| cdr::encode(c).len());
         let t2 = Instant::now();
         black_box(bytes);
-        let obs = model.observe(lp.state(), &model.derive(lp.state()));
-        let t3 = Instant::now();
-        black_box(policy.action_values(&obs).unwrap());
-        let t4 = Instant::now();
-        black_box(small.action_values(&obs).unwrap());
-        small_infer.push(t4.elapsed());
         tick.push(t1 - t0);
         ser.push(t2 - t1);
-        infer.push(t4 - t3);
+        states.push(model.observe(lp.state(), &model.derive(lp.state())));
     }
+    let time = |p: &OnnxPolicy| -> Vec<Duration> {
+        states
+            .iter()
+            .map(|obs| {
+                let t = Instant::now();
+                black_box(p.action_values(obs).unwrap());
+                t.elapsed()
+            })
+            .collect()
+    };
+    let infer = time(&policy);
+    let small_infer = time(&small);
+    // At 2 Hz the node's weights rarely survive in cache the half second
+    // between two ticks: the same tick after overwriting 16 MB (twice the
+    // L3 here).
+    let mut evict = vec![0u8; 16 << 20];
+    let cold: Vec<Duration> = (TICKS..TICKS + COLD_TICKS)
+        .map(|k| {
+            let now = k as i64 * S / 2;
+            for i in inputs(k, now) {
+                let _ = lp.inputs.receive(now, &i);
+            }
+            for b in evict.iter_mut().step_by(64) {
+                *b = b.wrapping_add(1);
+            }
+            black_box(&evict);
+            let t0 = Instant::now();
+            black_box(lp.tick(now));
+            t0.elapsed()
+        })
+        .collect();
     let total: Vec<Duration> = tick.iter().zip(&ser).map(|(a, b)| *a + *b).collect();
     let median = |v: &[Duration]| {
         let mut v = v.to_vec();
@@ -115,6 +145,10 @@ fn per_tick() {
     println!("  serialisation          {}", percentiles(ser));
     println!("  inference alone        {}", percentiles(infer.clone()));
     println!("  DDQN 3x24 inference    {}", percentiles(small_infer));
+    println!(
+        "  tick, cold caches      {}  ({COLD_TICKS} ticks, 16 MB overwritten before each)",
+        percentiles(cold)
+    );
     println!(
         "  ratio tick+serialisation / inference alone (p50): {:.2}",
         median(&total).as_secs_f64() / median(&infer).as_secs_f64()

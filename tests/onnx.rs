@@ -83,9 +83,10 @@ fn tract_matches_the_trainer_for_every_head() {
             }
         }
         assert!(worst < 1e-5, "{algo}: max relative difference {worst}");
-        // The batched plan agrees with the single-state one.
+        // The graph's batch is symbolic (contract: [N, 11]): run as a batch,
+        // it agrees with the runtime's single-state plan.
         let flat: Vec<f32> = states().concat();
-        let batch = policy.action_values_batch(&flat).unwrap();
+        let batch = run_batch(&export(&l), &flat);
         for (i, s) in states().iter().enumerate() {
             let one = policy.action_values(s).unwrap();
             for (a, b) in batch[i * 10..(i + 1) * 10].iter().zip(one) {
@@ -96,6 +97,26 @@ fn tract_matches_the_trainer_for_every_head() {
             }
         }
     }
+}
+
+/// Runs `[n, 11]` states through the file with tract, the batch left symbolic.
+fn run_batch(bytes: &[u8], flat: &[f32]) -> Vec<f32> {
+    use tract_onnx::prelude::*;
+    let plan = tract_onnx::onnx()
+        .model_for_read(&mut &bytes[..])
+        .unwrap()
+        .into_optimized()
+        .unwrap()
+        .into_runnable()
+        .unwrap();
+    let input = Tensor::from_shape(&[flat.len() / OBS_SIZE, OBS_SIZE], flat).unwrap();
+    let out = plan.run(tvec!(input.into())).unwrap();
+    out[0]
+        .to_plain_array_view::<f32>()
+        .unwrap()
+        .iter()
+        .copied()
+        .collect()
 }
 
 fn op_types(bytes: &[u8]) -> Vec<String> {

@@ -8,13 +8,13 @@ use prost::Message;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
 use tract_onnx::pb::{
     self, tensor_proto::DataType, tensor_shape_proto::dimension::Value as Dim, type_proto,
 };
 use tract_onnx::prelude::{
-    Datum, Framework, InferenceFact, InferenceModelExt, IntoRunnable, TValue, TVec, Tensor,
-    TypedRunnableModel, TypedSimpleState, tvec,
+    Datum, Framework, InferenceFact, InferenceModelExt, IntoRunnable, TValue, Tensor,
+    TypedSimpleState, tvec,
 };
 
 const ACTIONS: usize = Action::COUNT;
@@ -36,8 +36,10 @@ pub struct OnnxPolicy {
     metadata: BTreeMap<String, String>,
     /// One state, spawned once: the tick's inference then allocates no
     /// plan state (a fresh one per call cost more than the arithmetic).
+    /// Only the batch-1 plan is built: nothing here runs batches, and a
+    /// second plan kept its own packed weights and plan (the export test
+    /// runs the batched graph through tract directly).
     single: Mutex<TypedSimpleState>,
-    batched: Arc<TypedRunnableModel>,
     faults: u64,
 }
 
@@ -199,25 +201,19 @@ impl OnnxPolicy {
         if let Some(g) = proto.graph.as_mut() {
             g.value_info.clear();
         }
-        // Parsed once; each plan optimises its own copy.
         let parsed = tract_onnx::onnx()
             .model_for_proto_model(&proto)
             .map_err(|e| fail(format!("tract cannot load the graph: {e:#}")))?;
-        let plan = |batch: Option<usize>| -> Result<Arc<TypedRunnableModel>, PolicyError> {
-            let mut model = parsed.clone();
-            if let Some(n) = batch {
-                model = model
-                    .with_input_fact(
-                        0,
-                        InferenceFact::dt_shape(f32::datum_type(), tvec!(n, OBS_SIZE)),
-                    )
-                    .map_err(|e| fail(format!("{e:#}")))?;
-            }
-            model
-                .into_optimized()
-                .and_then(|m| m.into_runnable())
-                .map_err(|e| fail(format!("tract cannot run the graph: {e:#}")))
-        };
+        let plan = parsed
+            .with_input_fact(
+                0,
+                InferenceFact::dt_shape(f32::datum_type(), tvec!(1, OBS_SIZE)),
+            )
+            .map_err(|e| fail(format!("{e:#}")))?
+            .into_optimized()
+            .and_then(|m| m.into_runnable())
+            .and_then(|p| p.spawn())
+            .map_err(|e| fail(format!("tract cannot run the graph: {e:#}")))?;
         let policy = OnnxPolicy {
             id: Sha256::digest(bytes)
                 .iter()
@@ -226,12 +222,7 @@ impl OnnxPolicy {
                 .collect(),
             origin: origin.to_string(),
             metadata,
-            single: Mutex::new(
-                plan(Some(1))?
-                    .spawn()
-                    .map_err(|e| fail(format!("tract cannot run the graph: {e:#}")))?,
-            ),
-            batched: plan(None)?,
+            single: Mutex::new(plan),
             faults: 0,
         };
         for (name, state) in probe_states() {
@@ -284,53 +275,23 @@ impl OnnxPolicy {
     }
 
     pub fn action_values(&self, obs: &Observation) -> Result<[f32; ACTIONS], PolicyError> {
-        let mut state = self
-            .single
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
-        let mut v = [0.0; ACTIONS];
-        self.run(
-            |input| state.run(input),
-            obs,
-            1,
-            |out| v.copy_from_slice(out),
-        )?;
-        Ok(v)
-    }
-
-    /// Action values of `n` states (row-major `[n, 11]` in, `[n, 10]` out).
-    pub fn action_values_batch(&self, obs: &[f32]) -> Result<Vec<f32>, PolicyError> {
-        let n = obs.len() / OBS_SIZE;
-        let mut v = Vec::new();
-        self.run(
-            |input| self.batched.run(input),
-            obs,
-            n,
-            |out| v.extend_from_slice(out),
-        )?;
-        Ok(v)
-    }
-
-    /// Runs `plan` on `n` states and hands the `[n, 10]` values to `take`:
-    /// one allocation for the input, none for the output, on the tick's path.
-    fn run(
-        &self,
-        mut plan: impl FnMut(TVec<TValue>) -> tract_onnx::prelude::TractResult<TVec<TValue>>,
-        obs: &[f32],
-        n: usize,
-        take: impl FnOnce(&[f32]),
-    ) -> Result<(), PolicyError> {
         let fail = |problem: String| PolicyError {
             origin: self.origin.clone(),
             problem,
         };
-        let input = Tensor::from_shape(&[n, OBS_SIZE], obs)
+        let mut state = self
+            .single
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        // One allocation for the input, none for the output, on the tick's path.
+        let input = Tensor::from_shape(&[1, OBS_SIZE], obs)
             .map_err(|e| fail(format!("bad input: {e:#}")))?;
-        let out = plan(tvec!(TValue::from(input)))
+        let out = state
+            .run(tvec!(TValue::from(input)))
             .map_err(|e| fail(format!("inference failed: {e:#}")))?;
-        if out[0].shape() != [n, ACTIONS] {
+        if out[0].shape() != [1, ACTIONS] {
             return Err(fail(format!(
-                "output shape {:?}, expected [{n}, {ACTIONS}]",
+                "output shape {:?}, expected [1, {ACTIONS}]",
                 out[0].shape()
             )));
         }
@@ -338,8 +299,9 @@ impl OnnxPolicy {
             .try_as_plain_ram()
             .and_then(|v| v.as_slice::<f32>())
             .map_err(|e| fail(format!("output: {e:#}")))?;
-        take(values);
-        Ok(())
+        let mut v = [0.0; ACTIONS];
+        v.copy_from_slice(values);
+        Ok(v)
     }
 }
 

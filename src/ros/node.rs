@@ -407,11 +407,14 @@ pub async fn run(
                 Change::Policy(p) => {
                     let (new_id, old) = (p.id().to_string(), lp.set_policy(p));
                     say(LogLevel::Info, &format!("policy swapped: {} -> {new_id}", old.id()));
+                    drop(old);
+                    release_freed_memory();
                 }
                 Change::Shadow(p) => {
                     let id = p.as_ref().map_or("none".to_string(), |p| p.id().to_string());
                     lp.set_shadow(p.map(|p| p as Box<dyn ValuePolicy>));
                     say(LogLevel::Info, &format!("shadow policy: {id}"));
+                    release_freed_memory();
                 }
                 Change::Config => {
                     let cfg = shared.lock().expect("config lock").clone();
@@ -465,6 +468,7 @@ pub async fn run(
                 }
                 if last_diag.elapsed() >= diag_every {
                     last_diag = Instant::now();
+                    release_freed_memory();
                     let d = diagnostics(&lp, &latencies, &tick);
                     if let Err(e) = out.diagnostics.publish(d) {
                         tracing::warn!("diagnostics not published: {e:?}");
@@ -494,6 +498,20 @@ pub async fn run(
     drop(node); // tells the spinner to stop
     let _ = tokio::time::timeout(Duration::from_secs(1), spin).await;
     Ok(summary)
+}
+
+/// Hands the heap pages that are free back to the kernel. glibc keeps
+/// them otherwise, in each thread's arena: what loading a policy frees of
+/// tract's optimisation scratch, what DDS discovery churns through. About
+/// 3 MB of the idle node's 10 MB of anonymous memory (measured with
+/// `malloc_trim` called from gdb); it walks a few small heaps, so once per
+/// diagnostics period costs nothing that matters.
+fn release_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: malloc_trim only reads and updates glibc's own allocator state.
+    unsafe {
+        libc::malloc_trim(0);
+    }
 }
 
 /// Ticks the clock passed between two ticks that ran: with tokio's
