@@ -8,7 +8,7 @@
 //!    with cold caches, as it mostly runs at 2 Hz;
 //! 2. the `mini-decision node` binary at 2 Hz on real DDS, from outside:
 //!    resident memory (anonymous and file-backed) and the CPU share of one
-//!    core over 40 s.
+//!    core over 40 s, and the tick latency it reports on /diagnostics.
 
 use mini_decision::decision::{DecisionLoop, Input, InputConfig};
 use mini_decision::model::{Model, ModelConfig};
@@ -219,7 +219,7 @@ fn running_node() {
     std::thread::sleep(Duration::from_secs(10));
     let before = sample();
     let wall = Instant::now();
-    std::thread::sleep(Duration::from_secs(40));
+    let live = live_latency(Duration::from_secs(40));
     let after = sample();
     let wall = wall.elapsed().as_secs_f64();
     drop(node);
@@ -235,7 +235,62 @@ fn running_node() {
         ),
         _ => println!("running node: /proc not readable here"),
     }
+    match live {
+        Some((p50, p99)) => println!(
+            "  its own tick latency (step + inference, last /diagnostics): p50 {p50} us  p99 {p99} us"
+        ),
+        None => println!("  no /diagnostics message from the node in 40 s"),
+    }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Listens to the node's /diagnostics for `window` and returns the tick
+/// latency p50 and p99 (whole us, over the node's recent ticks) of the
+/// last message: the figure at the real rate, caches as the node finds them.
+fn live_latency(window: Duration) -> Option<(String, String)> {
+    use futures::StreamExt;
+    use mini_decision::ros::node::{self, DIAGNOSTICS_TYPE, DiscoveryRange, reliable_qos};
+    use ros2_client::{Name, NodeName, NodeOptions};
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .ok()?;
+    rt.block_on(async {
+        let mut listener = node::context(199, DiscoveryRange::Localhost)
+            .ok()?
+            .new_node(
+                NodeName::new("/", "node_tick_bench").ok()?,
+                NodeOptions::new()
+                    .enable_rosout(false)
+                    .start_parameter_services(false),
+            )
+            .ok()?;
+        let diagnostics = node::subscribe::<msg::DiagnosticArray>(
+            &mut listener,
+            &Name::parse("/diagnostics").ok()?,
+            DIAGNOSTICS_TYPE,
+            reliable_qos(10),
+        )
+        .ok()?;
+        tokio::spawn(listener.spinner().ok()?.spin());
+        let mut stream = std::pin::pin!(diagnostics.async_stream());
+        let end = tokio::time::Instant::now() + window;
+        let mut last = None;
+        while let Ok(Some(next)) = tokio::time::timeout_at(end, stream.next()).await {
+            if let Ok((d, _)) = next {
+                last = Some(d);
+            }
+        }
+        let status = last?.status.into_iter().next()?;
+        let value = |key: &str| {
+            status
+                .values
+                .iter()
+                .find(|kv| kv.key == key)
+                .map(|kv| kv.value.clone())
+        };
+        Some((value("tick_latency_p50_us")?, value("tick_latency_p99_us")?))
+    })
 }
 
 fn main() {
