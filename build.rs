@@ -3,7 +3,7 @@
 //! Debian 12). The binary carries about 80,000 relative relocations; as
 //! classic RELA entries they are 1.9 MB that the loader reads at every start
 //! and that then stay resident, packed they take a few kilobytes
-//! (docs/decisions/0016-packed-relocations.md). Older glibc (Ubuntu 22.04
+//! (docs/decisions/0016-node-memory.md). Older glibc (Ubuntu 22.04
 //! for Humble) cannot load such a binary, so it is linked the classic way
 //! there; `MINI_DECISION_RELR=0` opts out anywhere.
 
