@@ -5,7 +5,7 @@
 //!    changing inputs: the decision loop's tick (model step + inference) and
 //!    the CDR serialisation of its outputs, p50/p99/max, beside inference
 //!    alone as the baseline (same process, same states), and the tick
-//!    with cold caches, as it mostly runs at 2 Hz;
+//!    right after the thread slept, as it always is at 2 Hz;
 //! 2. the `mini-decision node` binary at 2 Hz on real DDS, from outside:
 //!    resident memory (anonymous and file-backed) and the CPU share of one
 //!    core over 40 s, and the tick latency it reports on /diagnostics.
@@ -18,7 +18,7 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 const TICKS: usize = 100_000;
-const COLD_TICKS: usize = 5_000;
+const WOKEN_TICKS: usize = 1_000;
 const S: i64 = 1_000_000_000;
 
 fn percentiles(mut v: Vec<Duration>) -> String {
@@ -83,9 +83,12 @@ fn per_tick() {
     .unwrap();
     // Each measured in its own loop over the same states: interleaved, the
     // three nets (two copies of the Rainbow's 0.5 MB of weights) evicted one
-    // another from the 512 KB L2 every tick, which the node never does.
-    let (mut tick, mut ser) = (Vec::with_capacity(TICKS), Vec::with_capacity(TICKS));
-    let mut states = Vec::with_capacity(TICKS);
+    // another from a 512 KB L2 every tick, which the node never does.
+    // The records are written before the loop: touched for the first time
+    // inside it, their 6 MB of fresh pages fault in between the ticks (about
+    // 1,500 faults, one tick in seventy), which the node never does.
+    let (mut tick, mut ser) = (vec![Duration::ZERO; TICKS], vec![Duration::ZERO; TICKS]);
+    let mut states = vec![model.observe(lp.state(), &model.derive(lp.state())); TICKS];
     for k in 0..TICKS {
         let now = k as i64 * S / 2;
         for i in inputs(k, now) {
@@ -98,9 +101,9 @@ fn per_tick() {
             + out.command.as_ref().map_or(0, |c| cdr::encode(c).len());
         let t2 = Instant::now();
         black_box(bytes);
-        tick.push(t1 - t0);
-        ser.push(t2 - t1);
-        states.push(model.observe(lp.state(), &model.derive(lp.state())));
+        tick[k] = t1 - t0;
+        ser[k] = t2 - t1;
+        states[k] = model.observe(lp.state(), &model.derive(lp.state()));
     }
     let time = |p: &OnnxPolicy| -> Vec<Duration> {
         states
@@ -114,20 +117,16 @@ fn per_tick() {
     };
     let infer = time(&policy);
     let small_infer = time(&small);
-    // At 2 Hz the node's weights rarely survive in cache the half second
-    // between two ticks: the same tick after overwriting 16 MB (twice the
-    // L3 here).
-    let mut evict = vec![0u8; 16 << 20];
-    let cold: Vec<Duration> = (TICKS..TICKS + COLD_TICKS)
+    // At 2 Hz the thread sleeps between ticks, and the first call after a
+    // sleep pays for it (caches, TLBs, the core's state after the host ran
+    // other work): the same tick right after sleeping 10 ms.
+    let woken: Vec<Duration> = (TICKS..TICKS + WOKEN_TICKS)
         .map(|k| {
             let now = k as i64 * S / 2;
             for i in inputs(k, now) {
                 let _ = lp.inputs.receive(now, &i);
             }
-            for b in evict.iter_mut().step_by(64) {
-                *b = b.wrapping_add(1);
-            }
-            black_box(&evict);
+            std::thread::sleep(Duration::from_millis(10));
             let t0 = Instant::now();
             black_box(lp.tick(now));
             t0.elapsed()
@@ -139,6 +138,7 @@ fn per_tick() {
         v.sort_unstable();
         v[v.len() / 2]
     };
+    let floor = noise_floor(median(&total));
     println!("per tick, {TICKS} ticks, shipped Rainbow policy, one thread:");
     println!("  tick + serialisation   {}", percentiles(total.clone()));
     println!("  tick (step+inference)  {}", percentiles(tick));
@@ -146,13 +146,38 @@ fn per_tick() {
     println!("  inference alone        {}", percentiles(infer.clone()));
     println!("  DDQN 3x24 inference    {}", percentiles(small_infer));
     println!(
-        "  tick, cold caches      {}  ({COLD_TICKS} ticks, 16 MB overwritten before each)",
-        percentiles(cold)
+        "  tick after 10 ms sleep {}  ({WOKEN_TICKS} ticks)",
+        percentiles(woken)
+    );
+    println!(
+        "  fixed work, same p50   {}  (the machine's own tail: no memory, no calls)",
+        percentiles(floor)
     );
     println!(
         "  ratio tick+serialisation / inference alone (p50): {:.2}",
         median(&total).as_secs_f64() / median(&infer).as_secs_f64()
     );
+}
+
+/// The same arithmetic `TICKS` times, sized to last `target` at the median:
+/// what preemption, interrupts and the host add to any job of the tick's
+/// length on this machine, the floor under the tick's p99.
+fn noise_floor(target: Duration) -> Vec<Duration> {
+    let spin = |n: u64| {
+        let t = Instant::now();
+        let mut x = 0u64;
+        for j in 0..n {
+            x = black_box(x.wrapping_add(j));
+        }
+        black_box(x);
+        t.elapsed()
+    };
+    let probe: Vec<Duration> = (0..1000).map(|_| spin(10_000)).collect();
+    let mut sorted = probe;
+    sorted.sort_unstable();
+    let per_iter = sorted[sorted.len() / 2].as_secs_f64() / 10_000.0;
+    let n = (target.as_secs_f64() / per_iter).max(1.0) as u64;
+    (0..TICKS).map(|_| spin(n)).collect()
 }
 
 /// Resident memory (total, anonymous, file-backed; kB) and CPU time (s)
