@@ -186,6 +186,51 @@ fn same_seed_same_learning() {
     assert_eq!(run(), run());
 }
 
+#[test]
+fn rainbow_with_an_averaged_policy_learns_the_corridor() {
+    let mut hp = small(Algo::Rainbow);
+    hp.policy_average = Some(0.05);
+    learns_the_corridor_with(Algo::Rainbow, hp);
+}
+
+/// What the learner's greedy policy says at every position after `steps`.
+fn corridor_values(hp: &ValueHyper, steps: u64) -> Vec<Vec<f32>> {
+    let mut task = Corridor { pos: 0, steps: 0 };
+    let stop = AtomicBool::new(false);
+    let budget = Budget {
+        episodes: None,
+        env_steps: Some(steps),
+    };
+    let learner = train_value(&mut task, hp, 3, budget, &stop, |_, _| {});
+    (0..LEN)
+        .map(|s| {
+            let mut obs = vec![0.0; LEN];
+            obs[s] = 1.0;
+            learner.q_values(&obs)
+        })
+        .collect()
+}
+
+#[test]
+fn the_policy_average_is_the_online_net_at_factor_one_and_the_first_net_near_zero() {
+    let plain = small(Algo::Dqn);
+    let mut whole = plain.clone();
+    whole.policy_average = Some(1.0);
+    let mut frozen = plain.clone();
+    frozen.policy_average = Some(1e-9);
+    let trained = corridor_values(&plain, 1500);
+    // Factor 1 replaces the average by the online net at every update.
+    assert_eq!(corridor_values(&whole, 1500), trained);
+    // A vanishing factor keeps the net the learner started from, which the
+    // same seed gives before any update.
+    let initial = corridor_values(&plain, 0);
+    let averaged = corridor_values(&frozen, 1500);
+    assert_ne!(initial, trained);
+    for (a, i) in averaged.iter().flatten().zip(initial.iter().flatten()) {
+        assert!((a - i).abs() < 1e-4, "averaged {a}, initial {i}");
+    }
+}
+
 /// Softmax probability of `right` at each position, from a policy's logits.
 fn p_right(logits: impl Fn(&[f32]) -> Vec<f32>) -> Vec<f32> {
     (0..LEN - 1)

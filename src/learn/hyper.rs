@@ -53,6 +53,12 @@ pub struct ValueHyper {
     /// settle the greedy policy instead of moving it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub learning_rate_decay: Option<LearningRateDecay>,
+    /// Optional running average of the online weights (this Polyak factor
+    /// per update) that becomes the greedy policy, exported and evaluated,
+    /// instead of the online net itself: the late online nets swing from
+    /// one checkpoint to the next. Training and acting are unchanged.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy_average: Option<f64>,
     pub adam_eps: f64,
     pub gamma: f64,
     /// Table 5's discount, kept for the record when it differs.
@@ -121,6 +127,9 @@ impl ValueHyper {
         c.range("learning_rate", self.learning_rate, 1e-9, 10.0);
         if let Some(d) = &self.learning_rate_decay {
             c.range("learning_rate_decay.end", d.end, 1e-9, self.learning_rate);
+        }
+        if let Some(tau) = self.policy_average {
+            c.range("policy_average", tau, 1e-9, 1.0);
         }
         c.range("adam_eps", self.adam_eps, 1e-12, 1.0);
         c.range("gamma", self.gamma, 0.0, 1.0);
@@ -357,6 +366,29 @@ mod tests {
                 err.to_string().contains("learning_rate_decay.end"),
                 "{end}: {err}"
             );
+        }
+    }
+
+    #[test]
+    fn the_policy_average_factor_is_checked() {
+        let yaml = Algo::Rainbow.preset_yaml();
+        assert_eq!(
+            ValueHyper::from_yaml(yaml, "rainbow.yaml")
+                .unwrap()
+                .policy_average,
+            None
+        );
+        let with = |tau: &str| {
+            yaml.replace(
+                "\nadam_eps:",
+                &format!("\npolicy_average: {tau}\nadam_eps:"),
+            )
+        };
+        let h = ValueHyper::from_yaml(&with("2.0e-4"), "rainbow.yaml").unwrap();
+        assert_eq!(h.policy_average, Some(2.0e-4));
+        for bad in ["0.0", "1.5", "-0.1"] {
+            let err = ValueHyper::from_yaml(&with(bad), "rainbow.yaml").unwrap_err();
+            assert!(err.to_string().contains("policy_average"), "{bad}: {err}");
         }
     }
 }

@@ -41,6 +41,9 @@ pub struct ValueLearner {
     target: QNet,
     /// A gradient-free copy of `online`, refreshed after every update.
     actor: QNet,
+    /// The running average of `actor` that is the greedy policy, when
+    /// `policy_average` asks for one.
+    average: Option<QNet>,
     optim: ModuleOptimizer,
     support: Option<Support>,
     /// The online net's current noise (noisy nets only).
@@ -71,6 +74,7 @@ impl ValueLearner {
                 .as_ref()
                 .map(|d| Support::new(d.v_min, d.v_max, d.atoms)),
             target: online.valid(),
+            average: hp.policy_average.map(|_| online.valid()),
             actor,
             online,
             optim,
@@ -96,9 +100,10 @@ impl ValueLearner {
         self.support.as_ref()
     }
 
-    /// The trained network, noise-free (for export and evaluation).
+    /// The trained network, noise-free (for export and evaluation): the
+    /// running average of the online weights if there is one.
     pub fn network(&self) -> &QNet {
-        &self.actor
+        self.average.as_ref().unwrap_or(&self.actor)
     }
 
     /// Expected action values `[n, actions]` of `obs` (normalised, row-major),
@@ -106,7 +111,7 @@ impl ValueLearner {
     pub fn q_values(&self, obs: &[f32]) -> Vec<f32> {
         let n = obs.len() / self.inputs;
         expected_values(
-            &self.actor,
+            self.network(),
             None,
             self.support.as_ref(),
             tensor2(obs, n, self.inputs, &self.dev),
@@ -242,6 +247,9 @@ impl ValueLearner {
             self.target = target.soft_update(&self.actor, tu as f32);
         } else if self.updates % (tu as u64) == 0 {
             self.target = self.actor.clone();
+        }
+        if let (Some(tau), Some(average)) = (self.hp.policy_average, self.average.take()) {
+            self.average = Some(average.soft_update(&self.actor, tau as f32));
         }
         UpdateStats {
             loss: loss_value,
