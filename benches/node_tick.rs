@@ -66,6 +66,15 @@ fn inputs(k: usize, now: i64) -> Vec<Input> {
     v
 }
 
+/// Hands tick `k`'s inputs to the loop; returns the tick's time.
+fn feed(lp: &mut DecisionLoop, k: usize) -> i64 {
+    let now = k as i64 * S / 2;
+    for i in inputs(k, now) {
+        let _ = lp.inputs.receive(now, &i);
+    }
+    now
+}
+
 fn per_tick() {
     let model = Model::new(ModelConfig::default());
     let mut lp = DecisionLoop::new(
@@ -90,10 +99,7 @@ fn per_tick() {
     let (mut tick, mut ser) = (vec![Duration::ZERO; TICKS], vec![Duration::ZERO; TICKS]);
     let mut states = vec![model.observe(lp.state(), &model.derive(lp.state())); TICKS];
     for k in 0..TICKS {
-        let now = k as i64 * S / 2;
-        for i in inputs(k, now) {
-            let _ = lp.inputs.receive(now, &i);
-        }
+        let now = feed(&mut lp, k);
         let t0 = Instant::now();
         let out = lp.tick(now);
         let t1 = Instant::now();
@@ -122,10 +128,7 @@ fn per_tick() {
     // other work): the same tick right after sleeping 10 ms.
     let woken: Vec<Duration> = (TICKS..TICKS + WOKEN_TICKS)
         .map(|k| {
-            let now = k as i64 * S / 2;
-            for i in inputs(k, now) {
-                let _ = lp.inputs.receive(now, &i);
-            }
+            let now = feed(&mut lp, k);
             std::thread::sleep(Duration::from_millis(10));
             let t0 = Instant::now();
             black_box(lp.tick(now));
@@ -172,10 +175,9 @@ fn noise_floor(target: Duration) -> Vec<Duration> {
         black_box(x);
         t.elapsed()
     };
-    let probe: Vec<Duration> = (0..1000).map(|_| spin(10_000)).collect();
-    let mut sorted = probe;
-    sorted.sort_unstable();
-    let per_iter = sorted[sorted.len() / 2].as_secs_f64() / 10_000.0;
+    let mut probe: Vec<Duration> = (0..1000).map(|_| spin(10_000)).collect();
+    probe.sort_unstable();
+    let per_iter = probe[probe.len() / 2].as_secs_f64() / 10_000.0;
     let n = (target.as_secs_f64() / per_iter).max(1.0) as u64;
     (0..TICKS).map(|_| spin(n)).collect()
 }
