@@ -102,6 +102,41 @@ fn random_init_keeps_deficits_within_40_and_starts_without_an_event() {
     );
 }
 
+/// Exploring starts spread the deficits wider and change nothing else: the
+/// world (light, user, what follows) is the one `Random` draws.
+#[test]
+fn spread_init_widens_the_deficits_and_keeps_the_world() {
+    let mut random = env(3000, Init::Random);
+    let mut spread = env(3000, Init::Spread { max_deficit: 80 });
+    let mut beyond_40 = 0;
+    for seed in 0..200 {
+        random.reset(Some(seed));
+        spread.reset(Some(seed));
+        let (r, s) = (random.derived().deficits, spread.derived().deficits);
+        for (r, s) in r.iter().zip(&s) {
+            assert!((0.0..=80.0).contains(s));
+            // One draw in [0, 1] scaled by the range.
+            assert!((s - r * 2.0).abs() < 1e-9, "{s} vs {r}");
+            beyond_40 += (*s > MAX_INITIAL_DEFICIT) as u32;
+        }
+        assert_eq!(random.state().light, spread.state().light);
+        for _ in 0..50 {
+            let a = random.step(Action::Wait).unwrap();
+            let b = spread.step(Action::Wait).unwrap();
+            assert_eq!(a.observation[7..], b.observation[7..]);
+            if a.terminated || b.terminated {
+                break;
+            }
+        }
+    }
+    assert!(beyond_40 > 500, "about half of 1400 deficits: {beyond_40}");
+    // A range of 40 is SPEC's initial state.
+    let mut forty = env(3000, Init::Spread { max_deficit: 40 });
+    forty.reset(Some(11));
+    random.reset(Some(11));
+    assert_eq!(forty.state(), random.state());
+}
+
 #[test]
 fn ideal_init_has_no_deficit_and_no_stimuli() {
     let mut e = env(3000, Init::Ideal);

@@ -123,6 +123,7 @@ fn trajectory() -> (String, [usize; 3]) {
         let init = match ep.init {
             Init::Random => "random",
             Init::Ideal => "ideal",
+            Init::Spread { .. } => unreachable!("the fixture does not use exploring starts"),
         };
         text += &format!(
             "{{\"env\": {}, \"seed\": {}, \"init\": \"{init}\", \"reset_observation\": {}, \"steps\": [\n",

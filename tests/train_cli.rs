@@ -154,6 +154,43 @@ fn same_seed_same_run() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `initial_deficit_max` starts training episodes nearer death: with
+/// deficits up to 99 most of them end long before those of SPEC's start.
+#[test]
+fn exploring_starts_begin_training_episodes_nearer_death() {
+    let dir = scratch("spread");
+    let plain = quick_hyper(Algo::Dqn, &dir);
+    let wide = dir.join("wide.yaml");
+    let text = std::fs::read_to_string(&plain).unwrap();
+    std::fs::write(&wide, format!("{text}\ninitial_deficit_max: 99\n")).unwrap();
+    let steps = |hyper: &Path, name: &str| -> (u32, String) {
+        let out = dir.join(name);
+        train_with(Algo::Dqn, hyper, "10", &out, &[]);
+        let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+        let total = csv
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(2).unwrap().parse::<u32>().unwrap())
+            .sum();
+        (
+            total,
+            std::fs::read_to_string(out.join("hyperparameters.yaml")).unwrap(),
+        )
+    };
+    let (spec_steps, spec_hyper) = steps(&plain, "plain");
+    let (wide_steps, wide_hyper) = steps(&wide, "wide");
+    assert!(!spec_hyper.contains("initial_deficit_max"), "{spec_hyper}");
+    assert!(
+        wide_hyper.contains("initial_deficit_max: 99"),
+        "{wide_hyper}"
+    );
+    assert!(
+        f64::from(wide_steps) < 0.8 * f64::from(spec_steps),
+        "{wide_steps} steps with exploring starts against {spec_steps}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn bad_training_arguments_fail_cleanly() {
     let dir = scratch("badtrain");

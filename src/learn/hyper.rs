@@ -59,6 +59,12 @@ pub struct ValueHyper {
     /// one checkpoint to the next. Training and acting are unchanged.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub policy_average: Option<f64>,
+    /// Optional exploring starts: training episodes begin with each deficit
+    /// uniform in [0, this] instead of SPEC's [0, 40], so that the
+    /// near-death states a good policy seldom reaches are learnt too.
+    /// Evaluation always starts as SPEC says.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_deficit_max: Option<u8>,
     pub adam_eps: f64,
     pub gamma: f64,
     /// Table 5's discount, kept for the record when it differs.
@@ -130,6 +136,10 @@ impl ValueHyper {
         }
         if let Some(tau) = self.policy_average {
             c.range("policy_average", tau, 1e-9, 1.0);
+        }
+        if let Some(max) = self.initial_deficit_max {
+            // 100 is death itself.
+            c.range("initial_deficit_max", f64::from(max), 1.0, 99.0);
         }
         c.range("adam_eps", self.adam_eps, 1e-12, 1.0);
         c.range("gamma", self.gamma, 0.0, 1.0);
@@ -389,6 +399,26 @@ mod tests {
         for bad in ["0.0", "1.5", "-0.1"] {
             let err = ValueHyper::from_yaml(&with(bad), "rainbow.yaml").unwrap_err();
             assert!(err.to_string().contains("policy_average"), "{bad}: {err}");
+        }
+    }
+
+    #[test]
+    fn the_exploring_starts_range_is_checked() {
+        let yaml = Algo::Rainbow.preset_yaml();
+        let with = |max: &str| {
+            yaml.replace(
+                "\nadam_eps:",
+                &format!("\ninitial_deficit_max: {max}\nadam_eps:"),
+            )
+        };
+        let h = ValueHyper::from_yaml(&with("70"), "rainbow.yaml").unwrap();
+        assert_eq!(h.initial_deficit_max, Some(70));
+        for bad in ["0", "100", "300", "-5", "40.5"] {
+            let err = ValueHyper::from_yaml(&with(bad), "rainbow.yaml").unwrap_err();
+            assert!(
+                err.to_string().contains("initial_deficit_max"),
+                "{bad}: {err}"
+            );
         }
     }
 }

@@ -11,6 +11,7 @@ use super::task::{MINI_SCALE, MiniTask, Task};
 use crate::env::{Env, EnvOptions};
 use crate::model::{Model, OBS_SIZE};
 use crate::world::SimConfig;
+use crate::world::sim::Init;
 use anyhow::{Context, Result};
 use serde::Serialize;
 use std::fs::{self, File};
@@ -157,12 +158,17 @@ pub fn train_run(
     );
     writeln!(csv, "{METRICS_HEADER}")?;
 
+    let init = match &spec.hyper {
+        Hyper::Value(hp) => hp.initial_deficit_max,
+        Hyper::Ppo(_) | Hyper::Sac(_) => None,
+    }
+    .map_or(Init::Random, |max_deficit| Init::Spread { max_deficit });
     let env = Env::new(
         model.clone(),
         sim,
         EnvOptions {
             max_steps: spec.max_steps,
-            ..EnvOptions::default()
+            init,
         },
     );
     let mut task = MiniTask(env);

@@ -162,6 +162,10 @@ pub enum Init {
     /// Every process at its ideal value, stimuli and agenda empty (dark,
     /// no user), the world starting a dark period.
     Ideal,
+    /// As `Random`, with each deficit uniform in [0, `max_deficit`]: the
+    /// exploring starts of training (`initial_deficit_max` in a value
+    /// learner's hyperparameters). Evaluation keeps SPEC's `Random`.
+    Spread { max_deficit: u8 },
 }
 
 /// Largest initial deficit under [`Init::Random`].
@@ -231,9 +235,14 @@ impl SimWorld {
                 self.light = 0.0;
                 model.ideal_state()
             }
-            Init::Random => {
-                let deficits =
-                    std::array::from_fn(|_| self.rng.random_range(0.0..=MAX_INITIAL_DEFICIT));
+            Init::Random | Init::Spread { .. } => {
+                let max = match init {
+                    Init::Spread { max_deficit } => f64::from(max_deficit),
+                    _ => MAX_INITIAL_DEFICIT,
+                };
+                // The same draws in the same order whatever the range, so
+                // that the world's stream does not depend on it.
+                let deficits = std::array::from_fn(|_| self.rng.random_range(0.0..=max));
                 self.user_here = self.rng.random_bool(self.cfg.user.initial_present_chance);
                 let lighted = self.rng.random_bool(self.cfg.light.initial_lighted_chance);
                 self.start_period(lighted, true);
