@@ -1,12 +1,18 @@
 # The hyperparameters that trained the shipped models/rainbow.onnx: the Rainbow
 # preset (config/algorithms/rainbow.yaml, where each choice is explained) plus
-# a linear learning-rate decay. With a constant rate the greedy policy swings
-# from one checkpoint to the next (one run, seed 0: 126 to 295 of 300
-# selection episodes survived between episodes 100 and 200); decayed to a
-# tenth over the 120,000 updates of a 200-episode run, the late checkpoints
-# of seed 4 all survive 281-297 of 300 (models/README.md, decision 0015).
+# three additions, each measured in models/README.md and its decision note:
+# - a linear learning-rate decay (decision 0015). With a constant rate the
+#   greedy policy swings from one checkpoint to the next (one run, seed 0: 126
+#   to 295 of 300 selection episodes survived between episodes 100 and 200);
+# - the greedy policy averaged over the updates (decision 0017): no averaged
+#   checkpoint from episode 100 below 91 of 100, against 53 for the online net;
+# - exploring starts (decision 0018): training episodes start with deficits up
+#   to 70 instead of 40, so that near-empty stores are learnt; the energy
+#   deaths of the policy shipped before went away.
 learning_rate: 5.0e-4
 learning_rate_decay: { end: 5.0e-5, updates: 120000 }
+policy_average: 2.0e-4
+initial_deficit_max: 70
 article_learning_rate: 0.2
 adam_eps: 1.5e-4
 # Table 5's 0.99 does not learn to survive in 100 episodes (see dqn.yaml).
