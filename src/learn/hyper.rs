@@ -354,6 +354,13 @@ mod tests {
     use super::*;
     use crate::learn::algo::Algo;
 
+    /// The Rainbow preset with `line` added (before `adam_eps`).
+    fn rainbow_with(line: &str) -> String {
+        Algo::Rainbow
+            .preset_yaml()
+            .replace("\nadam_eps:", &format!("\n{line}\nadam_eps:"))
+    }
+
     #[test]
     fn the_learning_rate_decays_linearly_then_holds_and_is_checked() {
         let yaml = Algo::Rainbow.preset_yaml();
@@ -388,12 +395,7 @@ mod tests {
                 .policy_average,
             None
         );
-        let with = |tau: &str| {
-            yaml.replace(
-                "\nadam_eps:",
-                &format!("\npolicy_average: {tau}\nadam_eps:"),
-            )
-        };
+        let with = |tau: &str| rainbow_with(&format!("policy_average: {tau}"));
         let h = ValueHyper::from_yaml(&with("2.0e-4"), "rainbow.yaml").unwrap();
         assert_eq!(h.policy_average, Some(2.0e-4));
         for bad in ["0.0", "1.5", "-0.1"] {
@@ -404,13 +406,7 @@ mod tests {
 
     #[test]
     fn the_exploring_starts_range_is_checked() {
-        let yaml = Algo::Rainbow.preset_yaml();
-        let with = |max: &str| {
-            yaml.replace(
-                "\nadam_eps:",
-                &format!("\ninitial_deficit_max: {max}\nadam_eps:"),
-            )
-        };
+        let with = |max: &str| rainbow_with(&format!("initial_deficit_max: {max}"));
         let h = ValueHyper::from_yaml(&with("70"), "rainbow.yaml").unwrap();
         assert_eq!(h.initial_deficit_max, Some(70));
         for bad in ["0", "100", "300", "-5", "40.5"] {

@@ -228,27 +228,23 @@ impl SimWorld {
         if let Some(seed) = seed {
             self.rng = ChaCha8Rng::seed_from_u64(seed);
         }
-        match init {
+        let max = match init {
             Init::Ideal => {
                 self.user_here = false;
                 self.start_period(false, true);
                 self.light = 0.0;
-                model.ideal_state()
+                return model.ideal_state();
             }
-            Init::Random | Init::Spread { .. } => {
-                let max = match init {
-                    Init::Spread { max_deficit } => f64::from(max_deficit),
-                    _ => MAX_INITIAL_DEFICIT,
-                };
-                // The same draws in the same order whatever the range, so
-                // that the world's stream does not depend on it.
-                let deficits = std::array::from_fn(|_| self.rng.random_range(0.0..=max));
-                self.user_here = self.rng.random_bool(self.cfg.user.initial_present_chance);
-                let lighted = self.rng.random_bool(self.cfg.light.initial_lighted_chance);
-                self.start_period(lighted, true);
-                model.state_with_deficits(deficits, self.light, 0.0)
-            }
-        }
+            Init::Random => MAX_INITIAL_DEFICIT,
+            Init::Spread { max_deficit } => f64::from(max_deficit),
+        };
+        // The same draws in the same order whatever the range, so that the
+        // world's stream does not depend on it.
+        let deficits = std::array::from_fn(|_| self.rng.random_range(0.0..=max));
+        self.user_here = self.rng.random_bool(self.cfg.user.initial_present_chance);
+        let lighted = self.rng.random_bool(self.cfg.light.initial_lighted_chance);
+        self.start_period(lighted, true);
+        model.state_with_deficits(deficits, self.light, 0.0)
     }
 
     fn start_period(&mut self, lighted: bool, first: bool) {
