@@ -3,7 +3,7 @@
 //!
 //! `cargo bench --bench infer_ab` reads the shipped policy's `PolicyGraph`
 //! back from `models/rainbow.onnx` and prints:
-//! 1. tract's optimised single-state plan, node by node, with each node's
+//! 1. the single-state plan `OnnxPolicy` runs, node by node, with each node's
 //!    share of one call (timed through `run_plan_with_eval`);
 //! 2. p50/p99 of inference alone for each variant, measured in one process
 //!    and interleaved call by call (the order rotating), so that a loaded
@@ -11,7 +11,7 @@
 
 use mini_decision::model::OBS_SIZE;
 use mini_decision::policy::export::PolicyGraph;
-use mini_decision::policy::onnx::{DEFAULT_POLICY, OnnxPolicy};
+use mini_decision::policy::onnx::{DEFAULT_POLICY, OnnxPolicy, single_state_plan};
 use prost::Message;
 use rand::{RngExt, SeedableRng};
 use std::hint::black_box;
@@ -46,6 +46,11 @@ fn states() -> Vec<[f32; OBS_SIZE]> {
 
 /// The single-state plan exactly as `OnnxPolicy` builds it.
 fn plan(bytes: &[u8]) -> Arc<TypedRunnableModel> {
+    single_state_plan(&pb::ModelProto::decode(bytes).unwrap()).unwrap()
+}
+
+/// The same plan with tract's own softmax (before decision 0019).
+fn plan_tract_softmax(bytes: &[u8]) -> Arc<TypedRunnableModel> {
     let proto = pb::ModelProto::decode(bytes).unwrap();
     tract_onnx::onnx()
         .model_for_proto_model(&proto)
@@ -180,11 +185,13 @@ fn main() {
     );
 
     // The per-call path, on the shipped graph: the whole of
-    // action_values, tract's run alone with a fresh input tensor, and with
-    // one input tensor reused (written in place).
+    // action_values, tract's run alone with a fresh input tensor, the same
+    // with tract's own softmax in place of RowSoftmax, and with one input
+    // tensor reused (written in place).
     let shipped = &policies[0].1;
     let p = plan(&bytes(&g));
     let mut fresh = p.spawn().unwrap();
+    let mut tract_softmax = plan_tract_softmax(&bytes(&g)).spawn().unwrap();
     let mut reused = p.spawn().unwrap();
     let mut input = Some(TValue::from(Tensor::zero::<f32>(&[1, OBS_SIZE]).unwrap()));
     ab(
@@ -201,6 +208,13 @@ fn main() {
                 Box::new(|s: &[f32; OBS_SIZE]| {
                     let t = Tensor::from_shape(&[1, OBS_SIZE], s).unwrap();
                     black_box(fresh.run(tvec!(t.into())).unwrap());
+                }),
+            ),
+            (
+                "state.run, tract's own softmax",
+                Box::new(|s: &[f32; OBS_SIZE]| {
+                    let t = Tensor::from_shape(&[1, OBS_SIZE], s).unwrap();
+                    black_box(tract_softmax.run(tvec!(t.into())).unwrap());
                 }),
             ),
             (

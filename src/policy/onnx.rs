@@ -4,6 +4,7 @@
 use super::Policy;
 use super::export::{CONTRACT, INPUT, OUTPUT};
 use crate::model::{Action, Model, OBS_SIZE, Observation};
+use anyhow::Context;
 use prost::Message;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
@@ -13,8 +14,8 @@ use tract_onnx::pb::{
     self, tensor_proto::DataType, tensor_shape_proto::dimension::Value as Dim, type_proto,
 };
 use tract_onnx::prelude::{
-    Datum, Framework, InferenceFact, InferenceModelExt, IntoRunnable, TValue, Tensor,
-    TypedSimpleState, tvec,
+    Arc, Datum, Framework, InferenceFact, InferenceModelExt, IntoRunnable, TValue, Tensor,
+    TractResult, TypedRunnableModel, TypedSimpleState, tvec,
 };
 
 const ACTIONS: usize = Action::COUNT;
@@ -131,6 +132,23 @@ fn format_dims(d: &[Option<i64>]) -> String {
     format!("[{}]", parts.join(", "))
 }
 
+/// The batch-1 plan a policy runs: tract's optimised model, its
+/// distributional softmax evaluated by [`RowSoftmax`](super::row_softmax).
+pub fn single_state_plan(proto: &pb::ModelProto) -> TractResult<Arc<TypedRunnableModel>> {
+    let parsed = tract_onnx::onnx()
+        .model_for_proto_model(proto)
+        .context("tract cannot load the graph")?;
+    let mut model = parsed
+        .with_input_fact(
+            0,
+            InferenceFact::dt_shape(f32::datum_type(), tvec!(1, OBS_SIZE)),
+        )?
+        .into_optimized()
+        .context("tract cannot optimise the graph")?;
+    super::row_softmax::replace_softmaxes(&mut model)?;
+    model.into_runnable().context("tract cannot run the graph")
+}
+
 impl OnnxPolicy {
     pub fn load(path: &Path) -> Result<Self, PolicyError> {
         let origin = path.display().to_string();
@@ -201,19 +219,9 @@ impl OnnxPolicy {
         if let Some(g) = proto.graph.as_mut() {
             g.value_info.clear();
         }
-        let parsed = tract_onnx::onnx()
-            .model_for_proto_model(&proto)
-            .map_err(|e| fail(format!("tract cannot load the graph: {e:#}")))?;
-        let plan = parsed
-            .with_input_fact(
-                0,
-                InferenceFact::dt_shape(f32::datum_type(), tvec!(1, OBS_SIZE)),
-            )
-            .map_err(|e| fail(format!("{e:#}")))?
-            .into_optimized()
-            .and_then(|m| m.into_runnable())
+        let plan = single_state_plan(&proto)
             .and_then(|p| p.spawn())
-            .map_err(|e| fail(format!("tract cannot run the graph: {e:#}")))?;
+            .map_err(|e| fail(format!("{e:#}")))?;
         let policy = OnnxPolicy {
             id: Sha256::digest(bytes)
                 .iter()

@@ -1,0 +1,244 @@
+//! The distributional heads' softmax, evaluated row by row with tract's own
+//! exponential kernel.
+//!
+//! A Rainbow or C51 head ends in a softmax over `[1, 10, 51]`: ten short
+//! rows. Tract's `Softmax` runs three of its kernels per row (max, exp-sum,
+//! scale), and its max and scale kernels each cost some 0.4 us on a row this
+//! short, through their aligned scratch copies: 8.6 us of a 23 us inference
+//! (decision 0019). Here the max and the scaling are plain loops and only
+//! the exponential goes through tract's kernel, with the same arguments as
+//! tract's softmax gives it, so the result is bit for bit tract's.
+
+use std::sync::OnceLock;
+use tract_onnx::tract_core::internal::*;
+use tract_onnx::tract_core::ops::nn::{Softmax, SoftmaxKind};
+use tract_onnx::tract_core::tract_linalg::reduce::MapReduce;
+use tract_onnx::tract_core::tract_linalg::routines::Func;
+use tract_onnx::tract_core::{as_op, op_as_typed_op, op_out_of_plan};
+
+/// A float32 softmax over the last axis of a contiguous tensor.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct RowSoftmax;
+
+/// The exp-and-sum kernel tract's softmax uses on this machine, looked up
+/// once.
+fn exp_sum() -> TractResult<&'static dyn MapReduce<f32, f32>> {
+    static KERNEL: OnceLock<Box<dyn MapReduce<f32, f32>>> = OnceLock::new();
+    if let Some(k) = KERNEL.get() {
+        return Ok(k.as_ref());
+    }
+    let k = Func::Softmax2.map_reduce_f32()?;
+    Ok(KERNEL.get_or_init(|| k).as_ref())
+}
+
+/// Replaces every float32 softmax over the last axis in an optimised
+/// model by [`RowSoftmax`]; returns how many it replaced.
+pub fn replace_softmaxes(model: &mut TypedModel) -> TractResult<usize> {
+    let targets = model
+        .nodes()
+        .iter()
+        .filter(|n| {
+            let Some(op) = n.op_as::<Softmax>() else {
+                return false;
+            };
+            let Ok(fact) = model.outlet_fact(n.inputs[0]) else {
+                return false;
+            };
+            op.kind == SoftmaxKind::Softmax
+                && op.quant_output_dt.is_none()
+                && fact.datum_type == f32::datum_type()
+                && fact.rank() >= 1
+                && op.axes.as_slice() == [fact.rank() - 1]
+        })
+        .map(|n| n.id)
+        .collect::<Vec<_>>();
+    if !targets.is_empty() {
+        exp_sum()?;
+    }
+    for &id in &targets {
+        model.node_mut(id).op = Box::new(RowSoftmax);
+    }
+    Ok(targets.len())
+}
+
+impl Op for RowSoftmax {
+    fn name(&self) -> StaticName {
+        "RowSoftmax".into()
+    }
+
+    op_as_typed_op!();
+}
+
+impl EvalOp for RowSoftmax {
+    op_out_of_plan!();
+
+    fn eval(&self, _ctx: &EvalContext, inputs: TVec<TValue>) -> TractResult<TVec<TValue>> {
+        let input = args_1!(inputs);
+        let row = *input.shape().last().context("softmax of a scalar")?;
+        let mut output = input.into_tensor();
+        if row > 0 {
+            let kernel = exp_sum()?;
+            let mut plain = output.try_as_plain_ram_mut()?;
+            for r in plain.as_slice_mut::<f32>()?.chunks_mut(row) {
+                let max = r.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                let sum = kernel.run_with_params(r, max)?;
+                let scale = sum.recip();
+                r.iter_mut().for_each(|x| *x *= scale);
+            }
+        }
+        Ok(tvec!(output.into_tvalue()))
+    }
+}
+
+impl TypedOp for RowSoftmax {
+    fn output_facts(&self, inputs: &[&TypedFact]) -> TractResult<TVec<TypedFact>> {
+        Ok(tvec!(f32::fact(inputs[0].shape.clone())))
+    }
+
+    as_op!();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::OBS_SIZE;
+    use crate::policy::onnx::DEFAULT_POLICY;
+    use prost::Message;
+    use rand::{RngExt, SeedableRng};
+    use tract_onnx::pb;
+    use tract_onnx::prelude::*;
+
+    fn optimised(model: TypedModel) -> TypedModel {
+        model.into_optimized().unwrap()
+    }
+
+    fn run(model: TypedModel, input: &Tensor) -> Tensor {
+        let out = model
+            .into_runnable()
+            .unwrap()
+            .run(tvec!(input.clone().into()))
+            .unwrap();
+        out[0].clone().into_tensor()
+    }
+
+    fn bits(t: &Tensor) -> Vec<u32> {
+        let plain = t.try_as_plain_ram().unwrap();
+        plain
+            .as_slice::<f32>()
+            .unwrap()
+            .iter()
+            .map(|x| x.to_bits())
+            .collect()
+    }
+
+    /// A model that is one softmax over the last axis of `shape`.
+    fn softmax_only(shape: &[usize]) -> TypedModel {
+        let mut m = TypedModel::default();
+        let x = m.add_source("x", f32::fact(shape)).unwrap();
+        let axis = shape.len() - 1;
+        let y = m
+            .wire_node(
+                "softmax",
+                Softmax::new(tvec!(axis), None, SoftmaxKind::Softmax),
+                &[x],
+            )
+            .unwrap();
+        m.select_output_outlets(&y).unwrap();
+        optimised(m)
+    }
+
+    #[test]
+    fn equals_tracts_softmax_bit_for_bit() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for shape in [[1, 10, 51], [3, 7, 5], [2, 1, 64], [1, 4, 1]] {
+            let n: usize = shape.iter().product();
+            let mut values: Vec<f32> = (0..n).map(|_| rng.random_range(-30.0..30.0)).collect();
+            // Rows far apart, an underflowing tail and -inf logits too.
+            values[0] = -1e4;
+            values[n - 1] = f32::NEG_INFINITY;
+            let input = Tensor::from_shape(&shape, &values).unwrap();
+            let tract = softmax_only(&shape);
+            let mut ours = tract.clone();
+            assert_eq!(replace_softmaxes(&mut ours).unwrap(), 1);
+            assert_eq!(
+                bits(&run(ours, &input)),
+                bits(&run(tract, &input)),
+                "{shape:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_shipped_policy_gives_tracts_values_with_its_one_softmax_replaced() {
+        let proto = pb::ModelProto::decode(DEFAULT_POLICY).unwrap();
+        let tract = tract_onnx::onnx()
+            .model_for_proto_model(&proto)
+            .unwrap()
+            .with_input_fact(
+                0,
+                InferenceFact::dt_shape(f32::datum_type(), tvec!(1, OBS_SIZE)),
+            )
+            .unwrap()
+            .into_optimized()
+            .unwrap();
+        let mut ours = tract.clone();
+        assert_eq!(replace_softmaxes(&mut ours).unwrap(), 1);
+        let ours = ours.into_runnable().unwrap();
+        let tract = tract.into_runnable().unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+        for _ in 0..200 {
+            let mut s = [0.0f32; OBS_SIZE];
+            for m in &mut s[..7] {
+                *m = rng.random_range(0.0..=100.0);
+            }
+            s[7] = rng.random_range(0..2) as f32;
+            s[8] = rng.random_range(0..2) as f32;
+            s[9] = rng.random_range(0..3) as f32;
+            s[10] = rng.random_range(0..4) as f32;
+            let input = Tensor::from_shape(&[1, OBS_SIZE], &s).unwrap();
+            let a = ours.run(tvec!(input.clone().into())).unwrap();
+            let b = tract.run(tvec!(input.into())).unwrap();
+            assert_eq!(
+                bits(&a[0].clone().into_tensor()),
+                bits(&b[0].clone().into_tensor())
+            );
+        }
+    }
+
+    #[test]
+    fn a_non_finite_logit_stays_visible() {
+        let tract = softmax_only(&[1, 2, 4]);
+        let mut ours = tract.clone();
+        replace_softmaxes(&mut ours).unwrap();
+        let input =
+            Tensor::from_shape(&[1, 2, 4], &[0.0, 1.0, f32::NAN, 2.0, 0.0, 0.0, 0.0, 0.0]).unwrap();
+        let out = run(ours, &input);
+        let v = out.try_as_plain_ram().unwrap();
+        let v = v.as_slice::<f32>().unwrap();
+        assert!(v[..4].iter().any(|x| x.is_nan()), "{v:?}");
+        assert!(v[4..].iter().all(|x| *x == 0.25), "{v:?}");
+    }
+
+    #[test]
+    fn other_softmaxes_are_left_to_tract() {
+        let mut m = TypedModel::default();
+        let x = m.add_source("x", f32::fact([2, 3])).unwrap();
+        let y = m
+            .wire_node(
+                "softmax",
+                Softmax::new(tvec!(0), None, SoftmaxKind::Softmax),
+                &[x],
+            )
+            .unwrap();
+        let z = m
+            .wire_node(
+                "log_softmax",
+                Softmax::new(tvec!(1), None, SoftmaxKind::LogSoftmax),
+                &y,
+            )
+            .unwrap();
+        m.select_output_outlets(&z).unwrap();
+        let mut m = optimised(m);
+        assert_eq!(replace_softmaxes(&mut m).unwrap(), 0);
+    }
+}
