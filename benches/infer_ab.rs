@@ -44,7 +44,8 @@ fn states() -> Vec<[f32; OBS_SIZE]> {
         .collect()
 }
 
-/// The single-state plan exactly as `OnnxPolicy` builds it.
+/// The single-state plan `OnnxPolicy` builds (which also drops the
+/// intermediate shape hints first; this export writes none).
 fn plan(bytes: &[u8]) -> Arc<TypedRunnableModel> {
     single_state_plan(&pb::ModelProto::decode(bytes).unwrap()).unwrap()
 }

@@ -133,7 +133,7 @@ fn format_dims(d: &[Option<i64>]) -> String {
 }
 
 /// The batch-1 plan a policy runs: tract's optimised model, its
-/// distributional softmax evaluated by [`RowSoftmax`](super::row_softmax).
+/// distributional softmax evaluated by `RowSoftmax` (`row_softmax.rs`).
 pub fn single_state_plan(proto: &pb::ModelProto) -> TractResult<Arc<TypedRunnableModel>> {
     let parsed = tract_onnx::onnx()
         .model_for_proto_model(proto)

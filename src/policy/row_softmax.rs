@@ -4,10 +4,14 @@
 //! A Rainbow or C51 head ends in a softmax over `[1, 10, 51]`: ten short
 //! rows. Tract's `Softmax` runs three of its kernels per row (max, exp-sum,
 //! scale), and its max and scale kernels each cost some 0.4 us on a row this
-//! short, through their aligned scratch copies: 8.6 us of a 23 us inference
-//! (decision 0019). Here the max and the scaling are plain loops and only
-//! the exponential goes through tract's kernel, with the same arguments as
-//! tract's softmax gives it, so the result is bit for bit tract's.
+//! short, through their aligned scratch copies: the op took 8.6 us of a
+//! 23 us inference (decision 0019). Here the max and the scaling are plain
+//! loops and only the exponential goes through tract's kernel, on the same
+//! row and max as tract's softmax gives it, so for rows without NaN the
+//! result is bit for bit tract's (a NaN makes its row NaN in both).
+//!
+//! The replacement is the last step before `into_runnable`: `RowSoftmax`
+//! takes part in no further optimisation.
 
 use std::sync::OnceLock;
 use tract_onnx::tract_core::internal::*;
@@ -16,9 +20,15 @@ use tract_onnx::tract_core::tract_linalg::reduce::MapReduce;
 use tract_onnx::tract_core::tract_linalg::routines::Func;
 use tract_onnx::tract_core::{as_op, op_as_typed_op, op_out_of_plan};
 
-/// A float32 softmax over the last axis of a contiguous tensor.
+/// A float32 softmax over the last axis.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct RowSoftmax;
+
+/// Tract's own op for the same softmax: the fallback for a tensor that is
+/// not laid out row by row.
+fn tracts(rank: usize) -> Softmax {
+    Softmax::new(tvec!(rank - 1), None, SoftmaxKind::Softmax)
+}
 
 /// The exp-and-sum kernel tract's softmax uses on this machine, looked up
 /// once.
@@ -32,8 +42,11 @@ fn exp_sum() -> TractResult<&'static dyn MapReduce<f32, f32>> {
 }
 
 /// Replaces every float32 softmax over the last axis in an optimised
-/// model by [`RowSoftmax`]; returns how many it replaced.
+/// model by [`RowSoftmax`]; returns how many it replaced. Where tract has a
+/// whole-buffer row kernel for the row length (aarch64 and wasm, rows of a
+/// multiple of 4), its softmax is left alone.
 pub fn replace_softmaxes(model: &mut TypedModel) -> TractResult<usize> {
+    let rows_kernel = tract_onnx::tract_core::tract_linalg::routines::softmax_rows_f32().is_some();
     let targets = model
         .nodes()
         .iter()
@@ -49,6 +62,10 @@ pub fn replace_softmaxes(model: &mut TypedModel) -> TractResult<usize> {
                 && fact.datum_type == f32::datum_type()
                 && fact.rank() >= 1
                 && op.axes.as_slice() == [fact.rank() - 1]
+                && !(rows_kernel
+                    && fact.shape[fact.rank() - 1]
+                        .to_usize()
+                        .is_ok_and(|n| n.is_multiple_of(4)))
         })
         .map(|n| n.id)
         .collect::<Vec<_>>();
@@ -72,15 +89,21 @@ impl Op for RowSoftmax {
 impl EvalOp for RowSoftmax {
     op_out_of_plan!();
 
-    fn eval(&self, _ctx: &EvalContext, inputs: TVec<TValue>) -> TractResult<TVec<TValue>> {
+    fn eval(&self, ctx: &EvalContext, inputs: TVec<TValue>) -> TractResult<TVec<TValue>> {
         let input = args_1!(inputs);
-        let row = *input.shape().last().context("softmax of a scalar")?;
+        let rank = input.rank();
+        ensure!(rank >= 1, "softmax of a scalar");
+        if input.strides() != &*Tensor::natural_strides(input.shape()) {
+            return tracts(rank).eval(ctx, tvec!(input));
+        }
+        let row = input.shape()[rank - 1];
         let mut output = input.into_tensor();
         if row > 0 {
             let kernel = exp_sum()?;
             let mut plain = output.try_as_plain_ram_mut()?;
             for r in plain.as_slice_mut::<f32>()?.chunks_mut(row) {
-                let max = r.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                // f32::MIN, as tract's max starts from.
+                let max = r.iter().copied().fold(f32::MIN, f32::max);
                 let sum = kernel.run_with_params(r, max)?;
                 let scale = sum.recip();
                 r.iter_mut().for_each(|x| *x *= scale);
@@ -92,6 +115,10 @@ impl EvalOp for RowSoftmax {
 
 impl TypedOp for RowSoftmax {
     fn output_facts(&self, inputs: &[&TypedFact]) -> TractResult<TVec<TypedFact>> {
+        ensure!(
+            inputs[0].datum_type == f32::datum_type(),
+            "RowSoftmax is float32 only"
+        );
         Ok(tvec!(f32::fact(inputs[0].shape.clone())))
     }
 
@@ -206,17 +233,43 @@ mod tests {
     }
 
     #[test]
-    fn a_non_finite_logit_stays_visible() {
-        let tract = softmax_only(&[1, 2, 4]);
+    fn a_nan_logit_makes_its_row_nan_as_in_tract() {
+        let tract = softmax_only(&[1, 3, 4]);
         let mut ours = tract.clone();
         replace_softmaxes(&mut ours).unwrap();
-        let input =
-            Tensor::from_shape(&[1, 2, 4], &[0.0, 1.0, f32::NAN, 2.0, 0.0, 0.0, 0.0, 0.0]).unwrap();
-        let out = run(ours, &input);
-        let v = out.try_as_plain_ram().unwrap();
+        let values = [
+            0.0,
+            1.0,
+            f32::NAN,
+            2.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            f32::INFINITY,
+            0.0,
+            -1.0,
+            1.0,
+        ];
+        let input = Tensor::from_shape(&[1, 3, 4], &values).unwrap();
+        let nan = |t: &Tensor| -> Vec<bool> {
+            let v = t.try_as_plain_ram().unwrap();
+            v.as_slice::<f32>()
+                .unwrap()
+                .iter()
+                .map(|x| x.is_nan())
+                .collect()
+        };
+        let (a, b) = (run(ours, &input), run(tract, &input));
+        assert_eq!(nan(&a), nan(&b));
+        assert_eq!(bits(&a)[4..8], bits(&b)[4..8]);
+        let v = a.try_as_plain_ram().unwrap();
         let v = v.as_slice::<f32>().unwrap();
-        assert!(v[..4].iter().any(|x| x.is_nan()), "{v:?}");
-        assert!(v[4..].iter().all(|x| *x == 0.25), "{v:?}");
+        // A NaN or an infinite logit: the whole row is NaN, for the
+        // node's fallback to see.
+        assert!(v[..4].iter().all(|x| x.is_nan()), "{v:?}");
+        assert!(v[4..8].iter().all(|x| *x == 0.25), "{v:?}");
+        assert!(v[8..].iter().all(|x| x.is_nan()), "{v:?}");
     }
 
     #[test]

@@ -7,15 +7,19 @@
 # against the installed mini_decision_msgs, and Python imports it.
 #
 # Needs GitHub (or ROS2_GIT_BASE, a directory or URL holding ros2/<repo>
-# clones); not part of .ci/run, whose machine reaches no git host. Run:
-#   sudo tests/interop/colcon_check.sh [WORKDIR]
+# clones) and root for apt-get; not part of .ci/run, whose machine reaches no
+# git host. Run, as root (sudo drops ROS2_GIT_BASE unless given after it):
+#   tests/interop/colcon/colcon_check.sh [WORKDIR]
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../../.." && pwd)
 work=${1:-$(mktemp -d)}
+mkdir -p "$work" && work=$(cd "$work" && pwd)
 base=${ROS2_GIT_BASE:-https://github.com}
 case $base in /*) base=file://$base ;; esac
 
+export DEBIAN_FRONTEND=noninteractive
+apt-get update -qq
 apt-get install -y -qq ament-cmake ament-cmake-googletest ament-cmake-pytest rosidl-core \
   python3-ament-index librcutils-dev librcpputils-dev python3-numpy python3-dev \
   colcon python3-colcon-ros python3-colcon-cmake python3-colcon-python-setup-py \
@@ -40,8 +44,13 @@ sources=(
 mkdir -p "$work/src"
 for ((i = 0; i < ${#sources[@]}; i += 2)); do
   repo=${sources[i]} tag=${sources[i + 1]}
-  [ -d "$work/src/$repo" ] || git -c advice.detachedHead=false clone -q --depth 1 \
-    --branch "$tag" "$base/ros2/$repo" "$work/src/$repo"
+  if [ -d "$work/src/$repo" ]; then
+    have=$(git -C "$work/src/$repo" describe --tags --exact-match 2>/dev/null || echo none)
+    [ "$have" = "$tag" ] || { echo "$work/src/$repo is at $have, not $tag"; exit 1; }
+  else
+    git -c advice.detachedHead=false clone -q --depth 1 --branch "$tag" \
+      "$base/ros2/$repo" "$work/src/$repo"
+  fi
 done
 ln -sfn "$root/msg" "$work/src/mini_decision_msgs"
 ln -sfn "$here/use_mini_decision_msgs" "$work/src/use_mini_decision_msgs"
@@ -51,15 +60,16 @@ export PATH=/usr/bin:/bin:/usr/sbin:/sbin
 cd "$work"
 colcon build --packages-up-to use_mini_decision_msgs --cmake-args -DBUILD_TESTING=OFF \
   >"$work/colcon.log" 2>&1 || { tail -50 "$work/colcon.log"; exit 1; }
-grep -E '^Summary' "$work/colcon.log"
-set +u
+grep -E '^Summary' "$work/colcon.log" || true
+# colcon's setup scripts are not written for strict mode.
+set +euo pipefail
 # shellcheck disable=SC1091
 . "$work/install/setup.bash"
-set -u
+set -euo pipefail
 lib=$work/install/use_mini_decision_msgs/lib/use_mini_decision_msgs
 "$lib/use_msgs_c"
 "$lib/use_msgs_cpp"
-fields=$(grep -v '^\s*#' "$root/msg/msg/ActionCommand.msg" | grep -v '=' | awk 'NF {print $2}' | xargs)
+fields=$(sed 's/#.*//' "$root/msg/msg/ActionCommand.msg" | grep -v '=' | awk 'NF {print $2}' | xargs)
 "$lib/typesupport" "$fields"
 python3 "$here/check_msgs.py" "$root/msg/msg"
 echo "msg/: colcon built mini_decision_msgs (C, C++, Python, type supports) and a downstream package"
