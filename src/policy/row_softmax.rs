@@ -65,7 +65,7 @@ pub fn replace_softmaxes(model: &mut TypedModel) -> TractResult<usize> {
                 && !(rows_kernel
                     && fact.shape[fact.rank() - 1]
                         .to_usize()
-                        .is_ok_and(|n| n.is_multiple_of(4)))
+                        .is_ok_and(|n| n % 4 == 0))
         })
         .map(|n| n.id)
         .collect::<Vec<_>>();
