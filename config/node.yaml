@@ -31,8 +31,9 @@ mini_decision:
     agenda_queue_max: 32
     # Saved state; empty: $ROS_HOME/mini_decision/state.json (~/.ros/...).
     state_file: ""
-    # Save the state every this many ticks, and on shutdown.
+    # Save the state every this many ticks, and on shutdown (live).
     save_every_ticks: 20
+    # Period of /diagnostics (live).
     diagnostics_period_s: 1.0
     # Topic names before remapping (-r from:=to also works).
     topics:

@@ -16,11 +16,15 @@ def generate_launch_description():
     params = LaunchConfiguration("params_file")
     faces = LaunchConfiguration("faces_topic")
     light = LaunchConfiguration("light_topic")
+    workdir = LaunchConfiguration("workdir")
     return LaunchDescription([
         DeclareLaunchArgument("binary", default_value="/opt/mini-decision/bin/mini-decision"),
         DeclareLaunchArgument("params_file", default_value="/opt/mini-decision/config/node.yaml"),
         DeclareLaunchArgument("faces_topic", default_value="/mini/faces"),
         DeclareLaunchArgument("light_topic", default_value="/mini/light"),
+        # Relative paths of the parameters (models_dir, policy_path) resolve
+        # here, as under the systemd unit, wherever `ros2 launch` was run.
+        DeclareLaunchArgument("workdir", default_value="/opt/mini-decision"),
         ExecuteProcess(
             cmd=[
                 binary, "node", "--ros-args",
@@ -28,6 +32,7 @@ def generate_launch_description():
                 "-r", ["/mini/faces:=", faces],
                 "-r", ["/mini/light:=", light],
             ],
+            cwd=workdir,
             output="screen",
             # SIGINT first: the node saves its state and leaves the graph.
             sigterm_timeout="5",

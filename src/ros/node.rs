@@ -394,7 +394,7 @@ pub async fn run(
     let mut last_diag = Instant::now();
     let mut latencies = Latencies::default();
     let mut summary = RunSummary::default();
-    let save_every = cfg.save_every_ticks as u64;
+    let mut save_every = cfg.save_every_ticks as u64;
 
     loop {
         tokio::select! {
@@ -421,6 +421,7 @@ pub async fn run(
                     lp.inputs.set_config(cfg.inputs());
                     lp.set_deadline(Some(cfg.deadline()));
                     diag_every = Duration::from_secs_f64(cfg.diagnostics_period_s);
+                    save_every = cfg.save_every_ticks as u64;
                     if cfg.tick_period() != period {
                         period = cfg.tick_period();
                         ticker = tokio::time::interval(period);
@@ -658,7 +659,7 @@ fn restore(lp: &mut DecisionLoop, path: &Path, model_hash: &str, say: &impl Fn(L
             if source.kind() == std::io::ErrorKind::NotFound =>
         {
             say(
-                LogLevel::Info,
+                LogLevel::Warn,
                 &format!("no saved state at {}: fresh start", path.display()),
             );
         }

@@ -2,10 +2,16 @@
 `mini-decision node` with ROS 2's DDS type names on `rt/` topics, as rclcpp
 and rclpy nodes do. It publishes faces and illuminance, and checks that the
 node decoded them (DecisionState) and that its ActionCommand decodes here,
-including the latched command a late subscriber receives.
+including the latched command a late subscriber receives. Then it sets the
+node's `policy_path` parameter as `ros2 param set` does on Fast DDS (ROS 2's
+default middleware: the request on `rq/mini_decision/set_parametersRequest`,
+no header in the payload, the reply on `rr/...Reply`): a missing file is
+refused with its reason and changes nothing, a valid one swaps in.
 
-    ROS_DOMAIN_ID=N python dds_interop.py   # with the node running on domain N
+    ROS_DOMAIN_ID=N python dds_interop.py [SWAP_TO.onnx]   # node running on domain N
 """
+
+import hashlib
 
 import os
 import sys
@@ -156,6 +162,44 @@ class DecisionState(IdlStruct, typename="mini_decision_msgs::msg::dds_::Decision
     inputs_rejected: t.uint64
 
 
+@dataclass
+class ParameterValue(IdlStruct, typename="rcl_interfaces::msg::dds_::ParameterValue_"):
+    type: t.uint8
+    bool_value: bool = False
+    integer_value: t.int64 = 0
+    double_value: t.float64 = 0.0
+    string_value: str = ""
+    byte_array_value: t.sequence[t.uint8] = field(default_factory=list)
+    bool_array_value: t.sequence[bool] = field(default_factory=list)
+    integer_array_value: t.sequence[t.int64] = field(default_factory=list)
+    double_array_value: t.sequence[t.float64] = field(default_factory=list)
+    string_array_value: t.sequence[str] = field(default_factory=list)
+
+
+@dataclass
+class Parameter(IdlStruct, typename="rcl_interfaces::msg::dds_::Parameter_"):
+    name: str
+    value: ParameterValue
+
+
+@dataclass
+class SetParametersRequest(IdlStruct, typename="rcl_interfaces::srv::dds_::SetParameters_Request_"):
+    parameters: t.sequence[Parameter]
+
+
+@dataclass
+class SetParametersResult(IdlStruct, typename="rcl_interfaces::msg::dds_::SetParametersResult_"):
+    successful: bool
+    reason: str
+
+
+@dataclass
+class SetParametersResponse(IdlStruct, typename="rcl_interfaces::srv::dds_::SetParameters_Response_"):
+    results: t.sequence[SetParametersResult]
+
+
+PARAMETER_STRING = 4
+
 ACTIONS = ["sleep", "wait", "play_with_user", "play_alone", "talk", "meditate",
            "request_affect", "call_user", "planned_activity", "tell_reminder"]
 
@@ -222,6 +266,62 @@ def main():
     if ACTIONS[cmd.action] != cmd.action_name or len(cmd.action_values) != 10:
         sys.exit("ActionCommand decoded wrong: %r" % (cmd,))
     print("ActionCommand: %s (tick %d, policy %s)" % (cmd.action_name, cmd.tick, cmd.policy_id))
+
+    if len(sys.argv) > 1:
+        swap_policy(dp, reliable, states, sys.argv[1], cmd.policy_id)
+
+
+def swap_policy(dp, reliable, states, path, active_id):
+    """`ros2 param set /mini_decision policy_path ...`, as Fast DDS carries it."""
+    requests = DataWriter(
+        dp, Topic(dp, "rq/mini_decision/set_parametersRequest", SetParametersRequest), reliable
+    )
+    replies = DataReader(
+        dp, Topic(dp, "rr/mini_decision/set_parametersReply", SetParametersResponse), reliable
+    )
+
+    def set_policy(value, stale):
+        """The reply to setting `value`; replies for which `stale` holds (to a
+        re-sent earlier request) are skipped."""
+        param = Parameter("policy_path", ParameterValue(type=PARAMETER_STRING, string_value=value))
+        deadline = time.time() + 15
+        while time.time() < deadline:
+            # Re-sent until the node's server has matched us and answers.
+            requests.write(SetParametersRequest(parameters=[param]))
+            end = time.time() + 1
+            while time.time() < end:
+                for reply in replies.take(N=10):
+                    if not stale(reply.results):
+                        return reply.results
+                time.sleep(0.02)
+        sys.exit("no SetParameters reply from the node")
+
+    def policy_now():
+        deadline = time.time() + 10
+        while time.time() < deadline:
+            got = states.take(N=10)
+            if got:
+                return got[-1].policy_id
+            time.sleep(0.05)
+        sys.exit("no DecisionState after the parameter request")
+
+    results = set_policy("no-such-policy.onnx", lambda r: False)
+    if len(results) != 1 or results[0].successful or "no-such-policy.onnx" not in results[0].reason:
+        sys.exit("a missing policy file was not refused with its name: %r" % (results,))
+    states.take(N=100)
+    if policy_now() != active_id:
+        sys.exit("a refused policy changed the active one")
+    print("policy_path refused: %s" % results[0].reason)
+
+    want = hashlib.sha256(open(path, "rb").read()).hexdigest()[:12]
+    refused = lambda r: len(r) == 1 and "no-such-policy.onnx" in r[0].reason
+    results = set_policy(os.path.basename(path), refused)
+    if len(results) != 1 or not results[0].successful:
+        sys.exit("a valid policy was refused: %r" % (results,))
+    states.take(N=100)
+    if policy_now() != want:
+        sys.exit("the node did not swap to policy %s" % want)
+    print("policy_path set: the node now runs policy %s" % want)
 
 
 if __name__ == "__main__":
