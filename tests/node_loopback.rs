@@ -8,7 +8,9 @@ use mini_decision::ros::args::RosArgs;
 use mini_decision::ros::msg;
 use mini_decision::ros::node::{self, *};
 use mini_decision::ros::params::NodeConfig;
-use ros2_client::rcl_interfaces::{SetParametersRequest, SetParametersResponse};
+use ros2_client::rcl_interfaces::{
+    GetParametersRequest, GetParametersResponse, SetParametersRequest, SetParametersResponse,
+};
 use ros2_client::{
     Name, Node, NodeName, NodeOptions, Parameter, ParameterValue, ServiceMapping, ServiceTypeName,
 };
@@ -221,12 +223,21 @@ async fn set_param(
     name: &str,
     value: &str,
 ) -> (bool, String) {
+    set_value(t, client, name, ParameterValue::String(value.into())).await
+}
+
+async fn set_value(
+    t: &Node,
+    client: &ros2_client::service::Client<SetParametersRequest, SetParametersResponse>,
+    name: &str,
+    value: ParameterValue,
+) -> (bool, String) {
     client.wait_for_service(t).await;
     let req = SetParametersRequest {
         parameter: vec![
             Parameter {
                 name: name.into(),
-                value: ParameterValue::String(value.into()),
+                value,
             }
             .into(),
         ],
@@ -238,6 +249,38 @@ async fn set_param(
         .unwrap();
     let r = &resp.results[0];
     (r.successful, r.reason.clone())
+}
+
+/// The first state of a tick that started at or after `ns`.
+async fn first_state_after<S>(states: &mut S, ns: i64) -> msg::DecisionState
+where
+    S: futures::Stream<
+            Item = ros2_client::ReadResult<(msg::DecisionState, ros2_client::MessageInfo)>,
+        > + Unpin,
+{
+    loop {
+        let (s, _) = states.next().await.unwrap().unwrap();
+        if s.header.stamp.as_nanos() >= ns {
+            return s;
+        }
+    }
+}
+
+async fn get_param(
+    t: &Node,
+    client: &ros2_client::service::Client<GetParametersRequest, GetParametersResponse>,
+    name: &str,
+) -> ParameterValue {
+    client.wait_for_service(t).await;
+    let req = GetParametersRequest {
+        names: vec![name.into()],
+    };
+    let id = client.async_send_request(req).await.unwrap();
+    let resp = timeout(Duration::from_secs(10), client.async_receive_response(id))
+        .await
+        .expect("the parameter service answers")
+        .unwrap();
+    resp.values[0].clone().into()
 }
 
 /// Reads states until `want` decides; returns that tick.
@@ -301,6 +344,15 @@ fn a_valid_policy_swaps_in_and_an_invalid_one_is_refused() {
                     qos,
                 )
                 .unwrap();
+            let getter = t
+                .create_client::<GetParametersRequest, GetParametersResponse>(
+                    ServiceMapping::Enhanced,
+                    &Name::new("/mini_decision", "get_parameters").unwrap(),
+                    &ServiceTypeName::new("rcl_interfaces", "GetParameters"),
+                    reliable_qos(1),
+                    reliable_qos(1),
+                )
+                .unwrap();
             let spinner = t.spinner().unwrap();
             tokio::spawn(spinner.spin());
             let mut states = std::pin::pin!(states.async_stream());
@@ -310,9 +362,15 @@ fn a_valid_policy_swaps_in_and_an_invalid_one_is_refused() {
 
             let (ok, reason) = set_param(&t, &client, "policy_path", "ddqn.onnx").await;
             assert!(ok, "{reason}");
-            timeout(Duration::from_secs(10), until_policy(&mut states, &ddqn))
-                .await
-                .expect("ddqn decides after the swap");
+            // The first tick after the reply runs the new policy.
+            let replied = now_ns();
+            let next = timeout(
+                Duration::from_secs(10),
+                first_state_after(&mut states, replied),
+            )
+            .await
+            .expect("the node ticks after the swap");
+            assert_eq!(next.policy_id, ddqn, "tick {} after the swap", next.tick);
 
             for (bad, why) in [
                 ("corrupt.onnx", "corrupt.onnx"),
@@ -323,11 +381,19 @@ fn a_valid_policy_swaps_in_and_an_invalid_one_is_refused() {
                 assert!(!ok, "{bad} was accepted");
                 assert!(reason.contains(why), "{bad}: {reason}");
             }
-            // The refused files changed nothing: ddqn still decides.
-            sleep(Duration::from_millis(300)).await;
-            timeout(Duration::from_secs(10), until_policy(&mut states, &ddqn))
-                .await
-                .expect("ddqn still decides");
+            // The refused files changed nothing: ddqn decides the next tick,
+            // and the parameter still names it.
+            let next = timeout(
+                Duration::from_secs(10),
+                first_state_after(&mut states, now_ns()),
+            )
+            .await
+            .expect("the node ticks after the refusals");
+            assert_eq!(next.policy_id, ddqn);
+            assert_eq!(
+                get_param(&t, &getter, "policy_path").await,
+                ParameterValue::String("ddqn.onnx".into())
+            );
             // A shadow runs beside the active policy and is reported, never acting.
             let (ok, reason) = set_param(&t, &client, "shadow_policy_path", "rainbow.onnx").await;
             assert!(ok, "{reason}");
@@ -345,6 +411,24 @@ fn a_valid_policy_swaps_in_and_an_invalid_one_is_refused() {
             assert!((0.0..=1.0).contains(&shadowed.shadow_agreement));
             let (ok, reason) = set_param(&t, &client, "models_dir", "/tmp").await;
             assert!(!ok && reason.contains("restart"), "{reason}");
+            // The period is live too: from 0.1 s to 0.3 s (a loaded machine
+            // can only lengthen the gaps, never shorten them).
+            let (ok, reason) =
+                set_value(&t, &client, "tick_period_s", ParameterValue::Double(0.3)).await;
+            assert!(ok, "{reason}");
+            let mut stamps = vec![first_state_after(&mut states, now_ns()).await];
+            for _ in 0..4 {
+                stamps.push(states.next().await.unwrap().unwrap().0);
+            }
+            let mut gaps: Vec<i64> = stamps
+                .windows(2)
+                .map(|w| w[1].header.stamp.as_nanos() - w[0].header.stamp.as_nanos())
+                .collect();
+            gaps.sort_unstable();
+            assert!(gaps[gaps.len() / 2] >= 250_000_000, "gaps {gaps:?} ns");
+            let (ok, _) =
+                set_value(&t, &client, "tick_period_s", ParameterValue::Double(-1.0)).await;
+            assert!(!ok, "a negative period is refused");
             let _ = stop.send(true);
         };
         let (summary, ()) = tokio::join!(node, test);
@@ -371,6 +455,25 @@ fn a_restart_restores_the_saved_state() {
     run(3);
     let saved = mini_decision::decision::SavedState::load(&dir.join("state.json")).unwrap();
     assert_eq!(saved.tick, 8, "the second run continued from tick 5");
+    // Saved every save_every_ticks while running, not only at the end.
+    let mut cfg = config(&dir);
+    cfg.save_every_ticks = 3;
+    let state = dir.join("state.json");
+    let before = std::fs::metadata(&state).unwrap().modified().unwrap();
+    let saved_while_running = rt.block_on(node::run(options(cfg, 163, None), async {
+        loop {
+            sleep(Duration::from_millis(5)).await;
+            let fresh = std::fs::metadata(&state).is_ok_and(|m| m.modified().unwrap() > before);
+            if let (true, Ok(s)) = (fresh, mini_decision::decision::SavedState::load(&state)) {
+                // 8 at the start; the first save is at the next multiple of 3.
+                assert_eq!(s.tick, 9, "saved at a multiple of save_every_ticks");
+                break;
+            }
+        }
+    }));
+    let ran = saved_while_running.unwrap().ticks;
+    let saved = mini_decision::decision::SavedState::load(&state).unwrap();
+    assert_eq!(saved.tick, 8 + ran, "and on shutdown");
     // A corrupt state file means a fresh start, not a crash.
     std::fs::write(dir.join("state.json"), b"{ half a file").unwrap();
     run(2);
@@ -557,6 +660,104 @@ fn a_policy_emitting_nan_falls_back_and_undecodable_messages_are_counted() {
 /// paused clock, when the loop is held up 3.5 periods after the tick at
 /// 0.5 s, the slot at 1.0 s runs once, late, the slots at 1.5 and 2.0 s are
 /// skipped (and counted), and the next tick waits for 2.5 s.
+/// A sensor flood: thousands of face messages at once. The reader keeps
+/// the newest few (sensor-data QoS), the node counts the rest as missed on
+/// /diagnostics, and the tick goes on.
+#[test]
+fn a_sensor_flood_is_counted_and_the_tick_goes_on() {
+    let dir = temp_dir("flood");
+    let rt = runtime();
+    rt.block_on(async {
+        let (stop, stopped) = watch::channel(false);
+        let mut stop_rx = stopped.clone();
+        let mut cfg = config(&dir);
+        cfg.diagnostics_period_s = 0.1;
+        let node = node::run(options(cfg, 166, None), async move {
+            let _ = stop_rx.wait_for(|s| *s).await;
+        });
+        let test = async {
+            let mut t = tester(166);
+            let faces = advertise::<msg::Detection2DArray>(
+                &mut t,
+                &name("/mini/faces"),
+                FACES_TYPE,
+                sensor_qos(),
+            )
+            .unwrap();
+            let states = subscribe::<msg::DecisionState>(
+                &mut t,
+                &name("/mini/decision/state"),
+                STATE_TYPE,
+                reliable_qos(10),
+            )
+            .unwrap();
+            let diagnostics = subscribe::<msg::DiagnosticArray>(
+                &mut t,
+                &name("/diagnostics"),
+                DIAGNOSTICS_TYPE,
+                reliable_qos(10),
+            )
+            .unwrap();
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            let mut states = std::pin::pin!(states.async_stream());
+            let mut diagnostics = std::pin::pin!(diagnostics.async_stream());
+            // Until the node takes our faces: the writer is matched.
+            let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+            loop {
+                assert!(tokio::time::Instant::now() < deadline, "faces never taken");
+                let _ = faces.publish(face_msg(0.95));
+                if let Ok(Some(Ok((s, _)))) =
+                    timeout(Duration::from_millis(50), states.next()).await
+                    && s.user > 0.0
+                {
+                    break;
+                }
+            }
+            // The flood, written without yielding: the node's loop (on this
+            // thread) takes nothing meanwhile.
+            const FLOOD: u64 = 5000;
+            for _ in 0..FLOOD {
+                let _ = faces.publish(face_msg(0.95));
+            }
+            let flooded = now_ns();
+            let missed = timeout(Duration::from_secs(10), async {
+                loop {
+                    let (d, _) = diagnostics.next().await.unwrap().unwrap();
+                    let value = |k: &str| {
+                        d.status[0]
+                            .values
+                            .iter()
+                            .find(|kv| kv.key == k)
+                            .map(|kv| kv.value.parse::<u64>().unwrap())
+                    };
+                    let missed = value("missed_faces").expect("missed_faces reported");
+                    if d.header.stamp.as_nanos() > flooded && missed > 0 {
+                        return missed;
+                    }
+                }
+            })
+            .await
+            .expect("the flood is reported");
+            println!("flood: {missed} of {FLOOD} face messages missed");
+            assert!(
+                (FLOOD / 2..FLOOD).contains(&missed),
+                "{missed} of {FLOOD} missed"
+            );
+            // The tick went on: three more ticks, in order, after the flood.
+            let mut after = vec![first_state_after(&mut states, flooded).await.tick];
+            for _ in 0..2 {
+                after.push(states.next().await.unwrap().unwrap().0.tick);
+            }
+            assert!(after.windows(2).all(|w| w[0] < w[1]), "{after:?}");
+            let _ = stop.send(true);
+        };
+        let (summary, ()) = tokio::join!(node, test);
+        assert_eq!(summary.unwrap().inputs_rejected, 0);
+    });
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn late_ticks_are_skipped_not_bunched() {
     let rt = tokio::runtime::Builder::new_current_thread()
@@ -565,25 +766,23 @@ fn late_ticks_are_skipped_not_bunched() {
         .build()
         .unwrap();
     rt.block_on(async {
+        // The node's own schedule (node::run ticks with it).
         let period = Duration::from_millis(500);
-        let mut ticker = tokio::time::interval(period);
-        ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-        let first = ticker.tick().await;
-        let second = ticker.tick().await;
-        assert_eq!(ticks_skipped(first, second, period), 0);
+        let start = tokio::time::Instant::now();
+        let mut ticker = Ticker::new(period);
+        assert_eq!(ticker.tick().await, 0);
+        assert_eq!(ticker.tick().await, 0);
         // The work of a tick takes 3.5 periods.
         tokio::time::advance(period * 7 / 2).await;
-        let late = ticker.tick().await;
+        assert_eq!(ticker.tick().await, 0, "the missed slot runs once, late");
         let ran_late_at = tokio::time::Instant::now();
-        let next = ticker.tick().await;
-        assert_eq!(late - first, period * 2, "the missed slot runs once");
+        assert_eq!(ticker.tick().await, 2, "the slots passed are counted");
         assert!(
             tokio::time::Instant::now() - ran_late_at >= period / 4,
             "no burst: the next tick waited for its slot"
         );
-        assert_eq!(next - first, period * 5);
-        assert_eq!(ticks_skipped(second, late, period), 0);
-        assert_eq!(ticks_skipped(late, next, period), 2);
+        assert_eq!(tokio::time::Instant::now() - start, period * 5);
+        assert_eq!(ticker.tick().await, 0);
     });
 }
 

@@ -386,58 +386,33 @@ pub async fn run(
     let mut touch_s = std::pin::pin!(touch.async_stream());
     let mut agenda_s = std::pin::pin!(agenda.async_stream());
     let mut shutdown = std::pin::pin!(shutdown);
-    let mut period = cfg.tick_period();
-    let mut ticker = tokio::time::interval(period);
-    ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-    let mut last_tick: Option<tokio::time::Instant> = None;
-    let mut diag_every = Duration::from_secs_f64(cfg.diagnostics_period_s);
+    let mut live = Live {
+        ticker: Ticker::new(cfg.tick_period()),
+        diag_every: Duration::from_secs_f64(cfg.diagnostics_period_s),
+        save_every: cfg.save_every_ticks as u64,
+    };
     let mut last_diag = Instant::now();
+    let mut gaps = Gaps::default();
     let mut latencies = Latencies::default();
     let mut summary = RunSummary::default();
-    let mut save_every = cfg.save_every_ticks as u64;
 
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
-            Some(r) = faces_s.next() => receive(&mut lp, recorder.as_mut(), &topics, r.map(|(m, _)| Input::Faces(m))),
-            Some(r) = light_s.next() => receive(&mut lp, recorder.as_mut(), &topics, r.map(|(m, _)| Input::Light(m))),
-            Some(r) = touch_s.next() => receive(&mut lp, recorder.as_mut(), &topics, r.map(|(m, _)| Input::Touch(m))),
-            Some(r) = agenda_s.next() => receive(&mut lp, recorder.as_mut(), &topics, r.map(|(m, _)| Input::Agenda(m))),
-            Some(change) = changes.recv() => match change {
-                Change::Policy(p) => {
-                    let (new_id, old) = (p.id().to_string(), lp.set_policy(p));
-                    say(LogLevel::Info, &format!("policy swapped: {} -> {new_id}", old.id()));
-                    drop(old);
-                    release_freed_memory();
+            Some(r) = faces_s.next() => receive(&mut lp, recorder.as_mut(), &topics, &mut gaps, r.map(|(m, i)| (Input::Faces(m), i))),
+            Some(r) = light_s.next() => receive(&mut lp, recorder.as_mut(), &topics, &mut gaps, r.map(|(m, i)| (Input::Light(m), i))),
+            Some(r) = touch_s.next() => receive(&mut lp, recorder.as_mut(), &topics, &mut gaps, r.map(|(m, i)| (Input::Touch(m), i))),
+            Some(r) = agenda_s.next() => receive(&mut lp, recorder.as_mut(), &topics, &mut gaps, r.map(|(m, i)| (Input::Agenda(m), i))),
+            Some(change) = changes.recv() => apply(change, &mut lp, &mut live, &shared, &say),
+            skipped = live.ticker.tick() => {
+                // A change accepted before this tick applies to it, whichever
+                // branch select! polled first.
+                while let Ok(change) = changes.try_recv() {
+                    apply(change, &mut lp, &mut live, &shared, &say);
                 }
-                Change::Shadow(p) => {
-                    let id = p.as_ref().map_or("none".to_string(), |p| p.id().to_string());
-                    lp.set_shadow(p.map(|p| p as Box<dyn ValuePolicy>));
-                    say(LogLevel::Info, &format!("shadow policy: {id}"));
-                    release_freed_memory();
+                if skipped > 0 {
+                    lp.skipped(skipped);
                 }
-                Change::Config => {
-                    let cfg = shared.lock().expect("config lock").clone();
-                    lp.inputs.set_config(cfg.inputs());
-                    lp.set_deadline(Some(cfg.deadline()));
-                    diag_every = Duration::from_secs_f64(cfg.diagnostics_period_s);
-                    save_every = cfg.save_every_ticks as u64;
-                    if cfg.tick_period() != period {
-                        period = cfg.tick_period();
-                        ticker = tokio::time::interval(period);
-                        ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-                        last_tick = None;
-                    }
-                }
-            },
-            at = ticker.tick() => {
-                if let Some(prev) = last_tick {
-                    let skipped = ticks_skipped(prev, at, period);
-                    if skipped > 0 {
-                        lp.skipped(skipped);
-                    }
-                }
-                last_tick = Some(at);
                 let started = Instant::now();
                 let tick_ns = now_ns();
                 let tick = lp.tick(tick_ns);
@@ -464,13 +439,13 @@ pub async fn run(
                         tick.state.social_wellbeing, tick.state.policy_faults, tick.state.inputs_rejected
                     );
                 }
-                if lp.tick_count() % save_every == 0 {
+                if lp.tick_count() % live.save_every == 0 {
                     save(&lp, &state_path, &model_hash, &say);
                 }
-                if last_diag.elapsed() >= diag_every {
+                if last_diag.elapsed() >= live.diag_every {
                     last_diag = Instant::now();
                     release_freed_memory();
-                    let d = diagnostics(&lp, &latencies, &tick);
+                    let d = diagnostics(&lp, &latencies, &gaps, &tick);
                     if let Err(e) = out.diagnostics.publish(d) {
                         tracing::warn!("diagnostics not published: {e:?}");
                     }
@@ -501,6 +476,52 @@ pub async fn run(
     Ok(summary)
 }
 
+/// What the live parameters set in the loop itself.
+struct Live {
+    ticker: Ticker,
+    diag_every: Duration,
+    save_every: u64,
+}
+
+/// Applies a change from the parameter services, between ticks.
+fn apply(
+    change: Change,
+    lp: &mut DecisionLoop,
+    live: &mut Live,
+    shared: &Mutex<NodeConfig>,
+    say: &impl Fn(LogLevel, &str),
+) {
+    match change {
+        Change::Policy(p) => {
+            let (new_id, old) = (p.id().to_string(), lp.set_policy(p));
+            say(
+                LogLevel::Info,
+                &format!("policy swapped: {} -> {new_id}", old.id()),
+            );
+            drop(old);
+            release_freed_memory();
+        }
+        Change::Shadow(p) => {
+            let id = p
+                .as_ref()
+                .map_or("none".to_string(), |p| p.id().to_string());
+            lp.set_shadow(p.map(|p| p as Box<dyn ValuePolicy>));
+            say(LogLevel::Info, &format!("shadow policy: {id}"));
+            release_freed_memory();
+        }
+        Change::Config => {
+            let cfg = shared.lock().expect("config lock").clone();
+            lp.inputs.set_config(cfg.inputs());
+            lp.set_deadline(Some(cfg.deadline()));
+            live.diag_every = Duration::from_secs_f64(cfg.diagnostics_period_s);
+            live.save_every = cfg.save_every_ticks as u64;
+            if cfg.tick_period() != live.ticker.period() {
+                live.ticker = Ticker::new(cfg.tick_period());
+            }
+        }
+    }
+}
+
 /// Hands the heap pages that are free back to the kernel. glibc keeps
 /// them otherwise, in each thread's arena: what loading a policy frees of
 /// tract's optimisation scratch, what DDS discovery churns through. About
@@ -515,27 +536,83 @@ fn release_freed_memory() {
     }
 }
 
-/// Ticks the clock passed between two ticks that ran: with tokio's
-/// `MissedTickBehavior::Skip`, a late tick runs once and the schedule moves
-/// to the next slot, so the gap says how many were skipped.
-pub fn ticks_skipped(
-    prev: tokio::time::Instant,
-    at: tokio::time::Instant,
+/// The node's tick schedule: tokio's interval with
+/// `MissedTickBehavior::Skip`, so that a late tick runs once and the
+/// schedule moves to the next slot (never a burst of catch-up ticks); the
+/// gap between two ticks that ran says how many were skipped.
+pub struct Ticker {
+    interval: tokio::time::Interval,
     period: Duration,
-) -> u64 {
-    let behind = (at - prev).as_secs_f64() / period.as_secs_f64();
-    (behind.round() as u64).saturating_sub(1)
+    last: Option<tokio::time::Instant>,
+}
+
+impl Ticker {
+    pub fn new(period: Duration) -> Self {
+        let mut interval = tokio::time::interval(period);
+        interval.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        Ticker {
+            interval,
+            period,
+            last: None,
+        }
+    }
+
+    pub fn period(&self) -> Duration {
+        self.period
+    }
+
+    /// Waits for the next slot; returns how many slots were skipped
+    /// since the previous tick.
+    pub async fn tick(&mut self) -> u64 {
+        let at = self.interval.tick().await;
+        let skipped = self.last.map_or(0, |prev| {
+            let behind = (at - prev).as_secs_f64() / self.period.as_secs_f64();
+            (behind.round() as u64).saturating_sub(1)
+        });
+        self.last = Some(at);
+        skipped
+    }
+}
+
+/// Samples the node never decoded, per input topic: gaps in each writer's
+/// sequence numbers. A flood overwrites the reader's history (depth 5 for
+/// the sensors) faster than the loop takes from it; best-effort samples
+/// also go missing on the network; an undecodable sample leaves a gap too.
+#[derive(Default)]
+struct Gaps {
+    last: std::collections::HashMap<(usize, ros2_client::Gid), i64>,
+    missed: [u64; 4],
+}
+
+impl Gaps {
+    fn see(&mut self, input: &Input, info: &ros2_client::MessageInfo) {
+        let topic = match input {
+            Input::Faces(_) => 0,
+            Input::Light(_) => 1,
+            Input::Touch(_) => 2,
+            Input::Agenda(_) => 3,
+        };
+        let seq = info.sequence_number();
+        if let Some(prev) = self.last.insert((topic, info.publisher_gid()), seq) {
+            // A writer that restarted begins again at 1: no gap to count.
+            if seq > prev + 1 {
+                self.missed[topic] += (seq - prev - 1) as u64;
+            }
+        }
+    }
 }
 
 fn receive<E: std::fmt::Debug>(
     lp: &mut DecisionLoop,
     recorder: Option<&mut crate::bag::recorder::Recorder>,
     topics: &super::params::Topics,
-    r: Result<Input, E>,
+    gaps: &mut Gaps,
+    r: Result<(Input, ros2_client::MessageInfo), E>,
 ) {
     let now = now_ns();
     match r {
-        Ok(input) => {
+        Ok((input, info)) => {
+            gaps.see(&input, &info);
             // Recorded as received, whether the loop accepts it or not.
             if let Some(rec) = recorder {
                 let written = match &input {
@@ -573,7 +650,12 @@ fn publish(out: &Outputs, tick: &TickOutput, summary: &mut RunSummary) {
     }
 }
 
-fn diagnostics(lp: &DecisionLoop, lat: &Latencies, tick: &TickOutput) -> msg::DiagnosticArray {
+fn diagnostics(
+    lp: &DecisionLoop,
+    lat: &Latencies,
+    gaps: &Gaps,
+    tick: &TickOutput,
+) -> msg::DiagnosticArray {
     let s = &tick.state;
     let level = if s.face_stale || s.light_stale || tick.fault.is_some() {
         msg::DiagnosticStatus::WARN
@@ -624,6 +706,10 @@ fn diagnostics(lp: &DecisionLoop, lat: &Latencies, tick: &TickOutput) -> msg::Di
                 kv("rejected_future_stamp", r.future_stamp.to_string()),
                 kv("rejected_out_of_order", r.out_of_order.to_string()),
                 kv("rejected_queue_full", r.queue_full.to_string()),
+                kv("missed_faces", gaps.missed[0].to_string()),
+                kv("missed_light", gaps.missed[1].to_string()),
+                kv("missed_touch", gaps.missed[2].to_string()),
+                kv("missed_agenda", gaps.missed[3].to_string()),
                 kv(
                     "deficit_limit_ticks",
                     lp.counters.deficit_limit_ticks.to_string(),
