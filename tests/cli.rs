@@ -342,3 +342,49 @@ fn policy_re_export_writes_the_folded_file_and_refuses_foreign_ones() {
     assert!(!foreign.exists());
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// The README's first command, shortened: the node and a simulated Mini
+/// talking over real DDS, faster than real time, with the live status line.
+#[test]
+fn the_node_runs_with_a_simulated_robot() {
+    let dir = std::env::temp_dir().join(format!("mini-cli-simrobot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let state = dir.join("state.json");
+    let o = Command::new(env!("CARGO_BIN_EXE_mini-decision"))
+        .args([
+            "node",
+            "--simulated-robot",
+            "--ticks",
+            "40",
+            "--speed",
+            "10",
+        ])
+        .args(["--ros-args", "-p"])
+        .arg(format!("state_file:={}", state.display()))
+        .env("ROS_DOMAIN_ID", "167")
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .output()
+        .expect("the binary runs");
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("a JSON summary");
+    assert_eq!(v["ticks"], 40, "{v}");
+    assert!(v["commands"].as_u64().unwrap() > 0, "{v}");
+    assert_eq!(v["policy_faults"], 0, "{v}");
+    assert_eq!(v["inputs_rejected"], 0, "{v}");
+    // The status line, rewritten in place each tick.
+    let status = err.rsplit('\r').nth(1).unwrap_or_default();
+    assert!(
+        status.starts_with("tick ") && status.contains("phys") && status.contains("social"),
+        "status line: {status:?}"
+    );
+    let saved = mini_decision::decision::SavedState::load(&state).unwrap();
+    assert_eq!(saved.tick, 40);
+    // The simulated robot's faces and light reached the node.
+    let inputs = saved.inputs.expect("the inputs' memory is saved");
+    assert!(
+        inputs.face.is_some() && inputs.light.is_some(),
+        "{inputs:?}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
