@@ -192,6 +192,46 @@ fn bad_messages_are_dropped_counted_and_the_tick_goes_on() {
 }
 
 #[test]
+fn a_stream_whose_clock_steps_back_is_followed_after_a_run_of_refusals() {
+    use mini_decision::decision::inputs::CLOCK_STEP_RUN;
+    let mut l = looped(prefers(Action::Wait));
+    let now = 1_000 * S;
+    assert_eq!(l.inputs.receive(now, &lux(100.0, now)), Ok(()));
+    // One late message is refused, and the next in order is taken.
+    assert_eq!(
+        l.inputs.receive(now, &lux(100.0, now - S)),
+        Err(Rejection::OutOfOrder)
+    );
+    assert_eq!(l.inputs.receive(now, &lux(100.0, now + 1)), Ok(()));
+    // The publisher's clock goes back a minute: refused until the run says
+    // it is the clock, then followed from there.
+    let back = now - 60 * S;
+    for k in 1..CLOCK_STEP_RUN as i64 {
+        assert_eq!(
+            l.inputs.receive(now, &lux(200.0, back + k)),
+            Err(Rejection::OutOfOrder),
+            "message {k}"
+        );
+    }
+    assert_eq!(
+        l.inputs
+            .receive(now, &lux(300.0, back + CLOCK_STEP_RUN as i64)),
+        Ok(())
+    );
+    assert_eq!(l.inputs.clock_steps, 1);
+    assert_eq!(l.inputs.receive(now, &lux(400.0, back + S)), Ok(()));
+    assert_eq!(
+        l.inputs.memory().light,
+        Some((80.0, now)),
+        "400 lux: the stream is live again"
+    );
+    assert_eq!(
+        l.inputs.rejected.out_of_order, CLOCK_STEP_RUN as u64,
+        "the late one and the run before the step"
+    );
+}
+
+#[test]
 fn a_flood_of_agenda_events_is_capped() {
     let mut l = looped(prefers(Action::Wait));
     let cap = InputConfig::default().agenda_queue_max;

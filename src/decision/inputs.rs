@@ -65,6 +65,13 @@ pub enum Rejection {
     QueueFull,
 }
 
+/// This many messages in a row stamped before a stream's last accepted one
+/// mean its publisher's clock stepped back (an NTP correction, a driver
+/// restarted on another clock), not a late message: the last of them is
+/// accepted and the stream's order restarts from it. Without this, a stream
+/// would stay refused until its clock caught up again.
+pub const CLOCK_STEP_RUN: u32 = 10;
+
 /// Dropped-message counters, by reason.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Rejected {
@@ -119,6 +126,9 @@ pub struct InputMemory {
     pub face_since_tick: bool,
     pub touch_since_tick: bool,
     pub last_stamp: [i64; 4],
+    /// Messages in a row refused as out of order, per stream.
+    #[serde(default)]
+    pub out_of_order_run: [u32; 4],
 }
 
 /// An agenda event waiting to be offered to the model.
@@ -166,6 +176,11 @@ pub struct Inputs {
     agenda: VecDeque<QueuedEvent>,
     /// Last accepted header stamp per stream (faces, light, touch, agenda).
     last_stamp: [i64; 4],
+    /// Messages in a row refused as out of order, per stream.
+    out_of_order_run: [u32; 4],
+    /// Times a stream's stamps were followed back after its clock stepped
+    /// back ([`CLOCK_STEP_RUN`]).
+    pub clock_steps: u64,
     pub rejected: Rejected,
     pub accepted: u64,
 }
@@ -187,6 +202,8 @@ impl Inputs {
             touch_since_tick: false,
             agenda: VecDeque::new(),
             last_stamp: [i64::MIN; 4],
+            out_of_order_run: [0; 4],
+            clock_steps: 0,
             rejected: Rejected::default(),
             accepted: 0,
         }
@@ -232,8 +249,13 @@ impl Inputs {
             return Err(Rejection::FutureStamp);
         }
         if stamp < self.last_stamp[stream] {
-            return Err(Rejection::OutOfOrder);
+            self.out_of_order_run[stream] += 1;
+            if self.out_of_order_run[stream] < CLOCK_STEP_RUN {
+                return Err(Rejection::OutOfOrder);
+            }
+            self.clock_steps += 1;
         }
+        self.out_of_order_run[stream] = 0;
         self.last_stamp[stream] = stamp;
         Ok(())
     }
@@ -345,6 +367,7 @@ impl Inputs {
             face_since_tick: self.face_since_tick,
             touch_since_tick: self.touch_since_tick,
             last_stamp: self.last_stamp,
+            out_of_order_run: self.out_of_order_run,
         }
     }
 
@@ -359,6 +382,7 @@ impl Inputs {
         self.face_since_tick = m.face_since_tick;
         self.touch_since_tick = m.touch_since_tick;
         self.last_stamp = m.last_stamp;
+        self.out_of_order_run = m.out_of_order_run;
     }
 
     /// Restores waiting events (from a saved state).

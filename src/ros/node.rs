@@ -706,6 +706,7 @@ fn diagnostics(
                 kv("rejected_future_stamp", r.future_stamp.to_string()),
                 kv("rejected_out_of_order", r.out_of_order.to_string()),
                 kv("rejected_queue_full", r.queue_full.to_string()),
+                kv("stamp_clock_steps", lp.inputs.clock_steps.to_string()),
                 kv("missed_faces", gaps.missed[0].to_string()),
                 kv("missed_light", gaps.missed[1].to_string()),
                 kv("missed_touch", gaps.missed[2].to_string()),
