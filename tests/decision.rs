@@ -346,6 +346,17 @@ fn a_shadow_policy_is_compared_and_never_acts() {
     l.set_shadow(Some(prefers(Action::Talk)));
     l.tick(2 * S);
     assert_eq!(l.shadow_agreement(), Some(1.0));
+    // Ticks the heuristic decided are not the active policy's: not compared.
+    let mut l = looped(Box::new(Fixed {
+        id: "broken".into(),
+        answer: Err("inference failed".into()),
+        delay: Duration::ZERO,
+    }));
+    l.set_shadow(Some(prefers(Action::Talk)));
+    for k in 0..3 {
+        assert!(l.tick(k * S / 2).state.fallback);
+    }
+    assert_eq!(l.shadow_agreement(), None, "nothing to compare yet");
 }
 
 #[test]

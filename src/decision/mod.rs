@@ -199,9 +199,13 @@ impl DecisionLoop {
                 .ok()
                 .filter(|v| v.iter().all(|x| x.is_finite()))
                 .map(|v| Action::ALL[greedy(&v)]);
-            s.compared += 1;
-            if a == Some(action) {
-                s.agreed += 1;
+            // Compared with the active policy's choices only: on a fallback
+            // tick the heuristic chose. A failed shadow disagrees.
+            if !fallback {
+                s.compared += 1;
+                if a == Some(action) {
+                    s.agreed += 1;
+                }
             }
             a
         });
