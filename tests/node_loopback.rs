@@ -8,6 +8,7 @@ use mini_decision::ros::args::RosArgs;
 use mini_decision::ros::msg;
 use mini_decision::ros::node::{self, *};
 use mini_decision::ros::params::NodeConfig;
+use ros2_client::qos::{Durability, History, QosProfile, WhenFull};
 use ros2_client::rcl_interfaces::{
     GetParametersRequest, GetParametersResponse, SetParametersRequest, SetParametersResponse,
 };
@@ -344,6 +345,17 @@ fn a_valid_policy_swaps_in_and_an_invalid_one_is_refused() {
                     qos,
                 )
                 .unwrap();
+            // The node's log, as `ros2 topic echo /rosout` reads it.
+            let rosout = subscribe::<ros2_client::log::Log>(
+                &mut t,
+                &name("/rosout"),
+                ("rcl_interfaces", "Log"),
+                QosProfile::subscription_default()
+                    .reliability_reliable(WhenFull::DEFAULT)
+                    .durability(Durability::TransientLocal)
+                    .history(History::KeepLast { depth: 100 }),
+            )
+            .unwrap();
             let getter = t
                 .create_client::<GetParametersRequest, GetParametersResponse>(
                     ServiceMapping::Enhanced,
@@ -371,6 +383,20 @@ fn a_valid_policy_swaps_in_and_an_invalid_one_is_refused() {
             .await
             .expect("the node ticks after the swap");
             assert_eq!(next.policy_id, ddqn, "tick {} after the swap", next.tick);
+            // The swap is logged, to /rosout too, with both policies' ids.
+            let logged = format!("policy swapped: {rainbow} -> {ddqn}");
+            timeout(Duration::from_secs(10), async {
+                loop {
+                    let (log, _) = rosout.async_take().await.unwrap();
+                    if log.msg == logged {
+                        assert_eq!(log.level, ros2_client::log::Log::INFO);
+                        assert_eq!(log.name, "mini_decision");
+                        return;
+                    }
+                }
+            })
+            .await
+            .expect("the swap reaches /rosout");
 
             for (bad, why) in [
                 ("corrupt.onnx", "corrupt.onnx"),
