@@ -784,6 +784,100 @@ fn a_sensor_flood_is_counted_and_the_tick_goes_on() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// The `--ros-args` that `ros2 run` and `ros2 launch` pass, end to end: the
+/// node renamed and namespaced, an input remapped to a driver's name.
+#[test]
+fn remapped_names_are_the_ones_on_the_graph() {
+    let dir = temp_dir("remap");
+    let rt = runtime();
+    rt.block_on(async {
+        let (stop, stopped) = watch::channel(false);
+        let mut stop_rx = stopped.clone();
+        let mut opts = options(config(&dir), 168, None);
+        let args: Vec<String> = [
+            "-r",
+            "__node:=brain",
+            "-r",
+            "__ns:=/robot1",
+            "-r",
+            "/mini/faces:=/camera/faces",
+            "-r",
+            "/mini/decision/state:=decision_state",
+        ]
+        .map(String::from)
+        .to_vec();
+        opts.ros = RosArgs::parse(&args, NODE_NAME).unwrap();
+        let node = node::run(opts, async move {
+            let _ = stop_rx.wait_for(|s| *s).await;
+        });
+        let test = async {
+            let mut t = tester(168);
+            let faces = advertise::<msg::Detection2DArray>(
+                &mut t,
+                &name("/camera/faces"),
+                FACES_TYPE,
+                sensor_qos(),
+            )
+            .unwrap();
+            // A relative remap target lands in the node's namespace.
+            let states = subscribe::<msg::DecisionState>(
+                &mut t,
+                &name("/robot1/decision_state"),
+                STATE_TYPE,
+                reliable_qos(10),
+            )
+            .unwrap();
+            let diagnostics = subscribe::<msg::DiagnosticArray>(
+                &mut t,
+                &name("/diagnostics"),
+                DIAGNOSTICS_TYPE,
+                reliable_qos(10),
+            )
+            .unwrap();
+            let getter = t
+                .create_client::<GetParametersRequest, GetParametersResponse>(
+                    ServiceMapping::Enhanced,
+                    &Name::new("/robot1/brain", "get_parameters").unwrap(),
+                    &ServiceTypeName::new("rcl_interfaces", "GetParameters"),
+                    reliable_qos(1),
+                    reliable_qos(1),
+                )
+                .unwrap();
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            let mut states = std::pin::pin!(states.async_stream());
+            let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+            loop {
+                assert!(
+                    tokio::time::Instant::now() < deadline,
+                    "no state with our faces on /robot1/decision_state"
+                );
+                let _ = faces.publish(face_msg(0.95));
+                if let Ok(Some(Ok((s, _)))) =
+                    timeout(Duration::from_millis(50), states.next()).await
+                    && s.user > 0.0
+                {
+                    break;
+                }
+            }
+            assert_eq!(
+                get_param(&t, &getter, "tick_period_s").await,
+                ParameterValue::Double(0.1),
+                "the parameter services are /robot1/brain's"
+            );
+            let (d, _) = timeout(Duration::from_secs(5), diagnostics.async_take())
+                .await
+                .expect("diagnostics are published")
+                .unwrap();
+            assert_eq!(d.status[0].name, "brain: decision loop");
+            let _ = stop.send(true);
+        };
+        let (summary, ()) = tokio::join!(node, test);
+        summary.unwrap();
+    });
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn late_ticks_are_skipped_not_bunched() {
     let rt = tokio::runtime::Builder::new_current_thread()

@@ -445,7 +445,7 @@ pub async fn run(
                 if last_diag.elapsed() >= live.diag_every {
                     last_diag = Instant::now();
                     release_freed_memory();
-                    let d = diagnostics(&lp, &latencies, &gaps, &tick);
+                    let d = diagnostics(&node_name, &lp, &latencies, &gaps, &tick);
                     if let Err(e) = out.diagnostics.publish(d) {
                         tracing::warn!("diagnostics not published: {e:?}");
                     }
@@ -651,6 +651,7 @@ fn publish(out: &Outputs, tick: &TickOutput, summary: &mut RunSummary) {
 }
 
 fn diagnostics(
+    node_name: &str,
     lp: &DecisionLoop,
     lat: &Latencies,
     gaps: &Gaps,
@@ -680,7 +681,7 @@ fn diagnostics(
         header: s.header.clone(),
         status: vec![msg::DiagnosticStatus {
             level,
-            name: format!("{NODE_NAME}: decision loop"),
+            name: format!("{node_name}: decision loop"),
             message,
             hardware_id: "mini".into(),
             values: vec![
