@@ -878,6 +878,95 @@ fn remapped_names_are_the_ones_on_the_graph() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// A policy that always waits: one command, at the first tick.
+fn always_wait() -> Vec<u8> {
+    use mini_decision::policy::export::{Dense, Head, PolicyGraph};
+    let mut b = vec![0.0f32; 10];
+    b[mini_decision::model::Action::Wait.index()] = 1.0;
+    PolicyGraph {
+        shift: vec![0.0; 11],
+        scale: vec![1.0; 11],
+        trunk: vec![Dense {
+            inputs: 11,
+            outputs: 4,
+            w: vec![0.0; 44],
+            b: vec![0.0; 4],
+        }],
+        head: Head::Plain(Dense {
+            inputs: 4,
+            outputs: 10,
+            w: vec![0.0; 40],
+            b,
+        }),
+        actions: 10,
+        support: None,
+    }
+    .to_onnx(&[
+        ("algorithm", "wait-test".into()),
+        ("model_config_sha256", "test".into()),
+    ])
+}
+
+/// The command a behaviour layer gets when it starts late is the one
+/// decided before it subscribed (transient-local history), not the next.
+#[test]
+fn a_late_joiner_gets_the_command_decided_before_it_started() {
+    let dir = temp_dir("latched");
+    let models = dir.join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    std::fs::write(models.join("wait.onnx"), always_wait()).unwrap();
+    let mut cfg = config(&dir);
+    cfg.policy_path = "wait.onnx".into();
+    let rt = runtime();
+    rt.block_on(async {
+        let (stop, stopped) = watch::channel(false);
+        let mut stop_rx = stopped.clone();
+        let node = node::run(options(cfg, 169, None), async move {
+            let _ = stop_rx.wait_for(|s| *s).await;
+        });
+        let test = async {
+            let mut t = tester(169);
+            let states = subscribe::<msg::DecisionState>(
+                &mut t,
+                &name("/mini/decision/state"),
+                STATE_TYPE,
+                reliable_qos(10),
+            )
+            .unwrap();
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            let mut states = std::pin::pin!(states.async_stream());
+            let tick = timeout(Duration::from_secs(20), async {
+                loop {
+                    let (s, _) = states.next().await.unwrap().unwrap();
+                    if s.tick >= 10 {
+                        return s.tick;
+                    }
+                }
+            })
+            .await
+            .expect("the node ticks");
+            let late = subscribe::<msg::ActionCommand>(
+                &mut t,
+                &name("/mini/decision/action"),
+                ACTION_TYPE,
+                latched_qos(),
+            )
+            .unwrap();
+            let (cmd, _) = timeout(Duration::from_secs(10), late.async_take())
+                .await
+                .expect("a late joiner receives the latched command")
+                .unwrap();
+            assert_eq!(cmd.action_name, "wait");
+            assert_eq!(cmd.tick, 1, "decided at the first tick, before tick {tick}");
+            let _ = stop.send(true);
+        };
+        let (summary, ()) = tokio::join!(node, test);
+        assert_eq!(summary.unwrap().commands, 1, "wait, once");
+    });
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn late_ticks_are_skipped_not_bunched() {
     let rt = tokio::runtime::Builder::new_current_thread()
