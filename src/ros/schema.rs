@@ -1,6 +1,11 @@
 //! ROS 2 `.msg` definitions: the texts the node's types follow (ours from
 //! `msg/msg/`, the standard ones as Humble and Jazzy ship them), a parser,
 //! and the dependency-expanded schema text that rosbag2 stores in MCAP files.
+//!
+//! The standard texts under `schemas/` were compared field by field with
+//! their upstream sources on 2026-12-14 (common_interfaces 4.2.4 and
+//! rcl_interfaces 1.2.1, Humble's; vision_msgs 4.1.1): the same fields, in
+//! the same order, with the same types.
 
 use std::collections::BTreeSet;
 use std::fmt;
