@@ -11,7 +11,7 @@
 
 use mini_decision::model::OBS_SIZE;
 use mini_decision::policy::export::PolicyGraph;
-use mini_decision::policy::onnx::{DEFAULT_POLICY, OnnxPolicy, single_state_plan};
+use mini_decision::policy::onnx::{DEFAULT_POLICY, OnnxPolicy, optimised_model, single_state_plan};
 use prost::Message;
 use rand::{RngExt, SeedableRng};
 use std::hint::black_box;
@@ -52,16 +52,7 @@ fn plan(bytes: &[u8]) -> Arc<TypedRunnableModel> {
 
 /// The same plan with tract's own softmax (before decision 0019).
 fn plan_tract_softmax(bytes: &[u8]) -> Arc<TypedRunnableModel> {
-    let proto = pb::ModelProto::decode(bytes).unwrap();
-    tract_onnx::onnx()
-        .model_for_proto_model(&proto)
-        .unwrap()
-        .with_input_fact(
-            0,
-            InferenceFact::dt_shape(f32::datum_type(), tvec!(1, OBS_SIZE)),
-        )
-        .unwrap()
-        .into_optimized()
+    optimised_model(&pb::ModelProto::decode(bytes).unwrap())
         .unwrap()
         .into_runnable()
         .unwrap()

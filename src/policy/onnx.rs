@@ -15,7 +15,7 @@ use tract_onnx::pb::{
 };
 use tract_onnx::prelude::{
     Arc, Datum, Framework, InferenceFact, InferenceModelExt, IntoRunnable, TValue, Tensor,
-    TractResult, TypedRunnableModel, TypedSimpleState, tvec,
+    TractResult, TypedModel, TypedRunnableModel, TypedSimpleState, tvec,
 };
 
 const ACTIONS: usize = Action::COUNT;
@@ -132,19 +132,24 @@ fn format_dims(d: &[Option<i64>]) -> String {
     format!("[{}]", parts.join(", "))
 }
 
-/// The batch-1 plan a policy runs: tract's optimised model, its
-/// distributional softmax evaluated by `RowSoftmax` (`row_softmax.rs`).
-pub fn single_state_plan(proto: &pb::ModelProto) -> TractResult<Arc<TypedRunnableModel>> {
+/// Tract's optimised batch-1 model of a policy graph, as tract makes it.
+pub fn optimised_model(proto: &pb::ModelProto) -> TractResult<TypedModel> {
     let parsed = tract_onnx::onnx()
         .model_for_proto_model(proto)
         .context("tract cannot load the graph")?;
-    let mut model = parsed
+    parsed
         .with_input_fact(
             0,
             InferenceFact::dt_shape(f32::datum_type(), tvec!(1, OBS_SIZE)),
         )?
         .into_optimized()
-        .context("tract cannot optimise the graph")?;
+        .context("tract cannot optimise the graph")
+}
+
+/// The batch-1 plan a policy runs: [`optimised_model`], its distributional
+/// softmax then evaluated by `RowSoftmax` (`row_softmax.rs`).
+pub fn single_state_plan(proto: &pb::ModelProto) -> TractResult<Arc<TypedRunnableModel>> {
+    let mut model = optimised_model(proto)?;
     super::row_softmax::replace_softmaxes(&mut model)?;
     model.into_runnable().context("tract cannot run the graph")
 }

@@ -129,11 +129,10 @@ impl TypedOp for RowSoftmax {
 mod tests {
     use super::*;
     use crate::model::OBS_SIZE;
-    use crate::policy::onnx::DEFAULT_POLICY;
+    use crate::policy::onnx::{DEFAULT_POLICY, optimised_model};
     use prost::Message;
     use rand::{RngExt, SeedableRng};
     use tract_onnx::pb;
-    use tract_onnx::prelude::*;
 
     fn optimised(model: TypedModel) -> TypedModel {
         model.into_optimized().unwrap()
@@ -198,16 +197,7 @@ mod tests {
     #[test]
     fn the_shipped_policy_gives_tracts_values_with_its_one_softmax_replaced() {
         let proto = pb::ModelProto::decode(DEFAULT_POLICY).unwrap();
-        let tract = tract_onnx::onnx()
-            .model_for_proto_model(&proto)
-            .unwrap()
-            .with_input_fact(
-                0,
-                InferenceFact::dt_shape(f32::datum_type(), tvec!(1, OBS_SIZE)),
-            )
-            .unwrap()
-            .into_optimized()
-            .unwrap();
+        let tract = optimised_model(&proto).unwrap();
         let mut ours = tract.clone();
         assert_eq!(replace_softmaxes(&mut ours).unwrap(), 1);
         let ours = ours.into_runnable().unwrap();
