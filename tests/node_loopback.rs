@@ -64,8 +64,74 @@ fn tester(domain_id: u16) -> Node {
         .unwrap()
 }
 
+/// Runs the node with `opts` beside `test`, which gets a tester node on the
+/// same domain; the node stops when the test ends. Returns its summary.
+fn beside_node<F, Fut>(opts: RunOptions, test: F) -> RunSummary
+where
+    F: FnOnce(Node) -> Fut,
+    Fut: std::future::Future<Output = ()>,
+{
+    let domain = opts.domain_id;
+    runtime().block_on(async {
+        let (stop, mut stopped) = watch::channel(false);
+        let node = node::run(opts, async move {
+            let _ = stopped.wait_for(|s| *s).await;
+        });
+        let test = async {
+            test(tester(domain)).await;
+            let _ = stop.send(true);
+        };
+        let (summary, ()) = tokio::join!(node, test);
+        summary.unwrap()
+    })
+}
+
 fn name(n: &str) -> Name {
     Name::parse(n).unwrap()
+}
+
+/// A reliable reader of `topic` (depth 10), as the node's outputs are read.
+fn reader<D: serde::de::DeserializeOwned + 'static>(
+    t: &mut Node,
+    topic: &str,
+    ty: (&str, &str),
+) -> ros2_client::Subscription<D> {
+    subscribe::<D>(t, &name(topic), ty, reliable_qos(10)).unwrap()
+}
+
+/// A sensor-data writer of `topic`, as a driver publishes.
+fn writer<D: serde::Serialize>(
+    t: &mut Node,
+    topic: &str,
+    ty: (&str, &str),
+) -> ros2_client::Publisher<D> {
+    advertise::<D>(t, &name(topic), ty, sensor_qos()).unwrap()
+}
+
+/// A behaviour layer's transient-local reader of the commands.
+fn latched_reader(t: &mut Node, topic: &str) -> ros2_client::Subscription<msg::ActionCommand> {
+    subscribe::<msg::ActionCommand>(t, &name(topic), ACTION_TYPE, latched_qos()).unwrap()
+}
+
+/// A client of `node`'s parameter service `service` (type `ty`), in the
+/// mapping `ros2 param` uses on Fast DDS.
+fn param_client<
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + 'static,
+>(
+    t: &mut Node,
+    node: &str,
+    service: &str,
+    ty: &str,
+) -> ros2_client::service::Client<Req, Resp> {
+    t.create_client::<Req, Resp>(
+        ServiceMapping::Enhanced,
+        &Name::new(node, service).unwrap(),
+        &ServiceTypeName::new("rcl_interfaces", ty),
+        reliable_qos(1),
+        reliable_qos(1),
+    )
+    .unwrap()
 }
 
 fn runtime() -> tokio::runtime::Runtime {
@@ -94,127 +160,83 @@ fn face_msg(score: f64) -> msg::Detection2DArray {
 #[test]
 fn sensors_in_commands_and_states_out_and_a_late_joiner_gets_the_action() {
     let dir = temp_dir("io");
-    let rt = runtime();
-    rt.block_on(async {
-        let (stop, stopped) = watch::channel(false);
-        let mut stop_rx = stopped.clone();
-        let node = node::run(options(config(&dir), 161, None), async move {
-            let _ = stop_rx.wait_for(|s| *s).await;
-        });
-        let test = async {
-            let mut t = tester(161);
-            let faces = advertise::<msg::Detection2DArray>(
-                &mut t,
-                &name("/mini/faces"),
-                FACES_TYPE,
-                sensor_qos(),
-            )
-            .unwrap();
-            let light = advertise::<msg::Illuminance>(
-                &mut t,
-                &name("/mini/light"),
-                LIGHT_TYPE,
-                sensor_qos(),
-            )
-            .unwrap();
-            let states = subscribe::<msg::DecisionState>(
-                &mut t,
-                &name("/mini/decision/state"),
-                STATE_TYPE,
-                reliable_qos(10),
-            )
-            .unwrap();
-            let diagnostics = subscribe::<msg::DiagnosticArray>(
-                &mut t,
-                &name("/diagnostics"),
-                DIAGNOSTICS_TYPE,
-                reliable_qos(10),
-            )
-            .unwrap();
-            let spinner = t.spinner().unwrap();
-            tokio::spawn(spinner.spin());
-            let mut states = std::pin::pin!(states.async_stream());
-            let mut last: Option<msg::DecisionState> = None;
-            let mut ticks = Vec::new();
-            let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
-            while tokio::time::Instant::now() < deadline {
-                let _ = faces.publish(face_msg(0.95));
-                let _ = light.publish(msg::Illuminance {
-                    header: msg::Header::at(now_ns(), "light"),
-                    illuminance: 400.0,
-                    variance: 0.0,
-                });
-                if let Ok(Some(Ok((s, _)))) =
-                    timeout(Duration::from_millis(50), states.next()).await
-                {
-                    ticks.push(s.tick);
-                    let done = s.user > 20.0 && s.light == 80.0;
-                    last = Some(s);
-                    if done {
-                        break;
-                    }
+    let summary = beside_node(options(config(&dir), 161, None), |mut t| async move {
+        let faces = writer::<msg::Detection2DArray>(&mut t, "/mini/faces", FACES_TYPE);
+        let light = writer::<msg::Illuminance>(&mut t, "/mini/light", LIGHT_TYPE);
+        let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
+        let diagnostics = reader::<msg::DiagnosticArray>(&mut t, "/diagnostics", DIAGNOSTICS_TYPE);
+        let spinner = t.spinner().unwrap();
+        tokio::spawn(spinner.spin());
+        let mut states = std::pin::pin!(states.async_stream());
+        let mut last: Option<msg::DecisionState> = None;
+        let mut ticks = Vec::new();
+        let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+        while tokio::time::Instant::now() < deadline {
+            let _ = faces.publish(face_msg(0.95));
+            let _ = light.publish(msg::Illuminance {
+                header: msg::Header::at(now_ns(), "light"),
+                illuminance: 400.0,
+                variance: 0.0,
+            });
+            if let Ok(Some(Ok((s, _)))) = timeout(Duration::from_millis(50), states.next()).await {
+                ticks.push(s.tick);
+                let done = s.user > 20.0 && s.light == 80.0;
+                last = Some(s);
+                if done {
+                    break;
                 }
             }
-            let last = last.expect("the node published its state");
-            assert!(
-                last.user > 20.0,
-                "faces drove the user intensity: {}",
-                last.user
-            );
-            assert_eq!(last.light, 80.0, "400 lux of 500 full scale");
-            assert!(!last.face_stale && !last.light_stale);
-            assert!(
-                ticks.windows(2).all(|w| w[0] < w[1]),
-                "ticks increase: {ticks:?}"
-            );
+        }
+        let last = last.expect("the node published its state");
+        assert!(
+            last.user > 20.0,
+            "faces drove the user intensity: {}",
+            last.user
+        );
+        assert_eq!(last.light, 80.0, "400 lux of 500 full scale");
+        assert!(!last.face_stale && !last.light_stale);
+        assert!(
+            ticks.windows(2).all(|w| w[0] < w[1]),
+            "ticks increase: {ticks:?}"
+        );
 
-            // Diagnostics the ROS way, with the loop's health figures.
-            let (d, _) = timeout(Duration::from_secs(5), diagnostics.async_take())
-                .await
-                .expect("diagnostics are published")
-                .unwrap();
-            let status = &d.status[0];
-            assert!(status.name.contains("mini_decision"));
-            for key in [
-                "tick_latency_p50_us",
-                "tick_latency_p99_us",
-                "policy_faults",
-                "ticks_skipped",
-                "active_policy",
-                "face_stale",
-            ] {
-                assert!(
-                    status.values.iter().any(|kv| kv.key == key),
-                    "missing {key}"
-                );
-            }
-
-            // A behaviour layer that starts now still gets the current command.
-            let late = subscribe::<msg::ActionCommand>(
-                &mut t,
-                &name("/mini/decision/action"),
-                ACTION_TYPE,
-                latched_qos(),
-            )
+        // Diagnostics the ROS way, with the loop's health figures.
+        let (d, _) = timeout(Duration::from_secs(5), diagnostics.async_take())
+            .await
+            .expect("diagnostics are published")
             .unwrap();
-            let (cmd, _) = timeout(Duration::from_secs(10), late.async_take())
-                .await
-                .expect("a late joiner receives the latched command")
-                .unwrap();
-            assert_eq!(
-                cmd.action_name,
-                mini_decision::model::Action::from_index(cmd.action.into())
-                    .unwrap()
-                    .name()
+        let status = &d.status[0];
+        assert!(status.name.contains("mini_decision"));
+        for key in [
+            "tick_latency_p50_us",
+            "tick_latency_p99_us",
+            "policy_faults",
+            "ticks_skipped",
+            "active_policy",
+            "face_stale",
+        ] {
+            assert!(
+                status.values.iter().any(|kv| kv.key == key),
+                "missing {key}"
             );
-            assert_eq!(cmd.action_values.len(), 10);
-            let _ = stop.send(true);
-        };
-        let (summary, ()) = tokio::join!(node, test);
-        let summary = summary.unwrap();
-        assert!(summary.ticks > 0 && summary.commands > 0);
-        assert_eq!(summary.policy_faults, 0);
+        }
+
+        // A behaviour layer that starts now still gets the current command.
+        let late = latched_reader(&mut t, "/mini/decision/action");
+        let (cmd, _) = timeout(Duration::from_secs(10), late.async_take())
+            .await
+            .expect("a late joiner receives the latched command")
+            .unwrap();
+        assert_eq!(
+            cmd.action_name,
+            mini_decision::model::Action::from_index(cmd.action.into())
+                .unwrap()
+                .name()
+        );
+        assert_eq!(cmd.action_values.len(), 10);
     });
+    assert!(summary.ticks > 0 && summary.commands > 0);
+    assert_eq!(summary.policy_faults, 0);
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -319,147 +341,113 @@ fn a_valid_policy_swaps_in_and_an_invalid_one_is_refused() {
         .to_string();
     let mut cfg = config(&dir);
     cfg.policy_path = "rainbow.onnx".into();
-    let rt = runtime();
-    rt.block_on(async {
-        let (stop, stopped) = watch::channel(false);
-        let mut stop_rx = stopped.clone();
-        let node = node::run(options(cfg, 162, None), async move {
-            let _ = stop_rx.wait_for(|s| *s).await;
-        });
-        let test = async {
-            let mut t = tester(162);
-            let states = subscribe::<msg::DecisionState>(
-                &mut t,
-                &name("/mini/decision/state"),
-                STATE_TYPE,
-                reliable_qos(10),
-            )
-            .unwrap();
-            let qos = reliable_qos(1);
-            let client = t
-                .create_client::<SetParametersRequest, SetParametersResponse>(
-                    ServiceMapping::Enhanced,
-                    &Name::new("/mini_decision", "set_parameters").unwrap(),
-                    &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
-                    qos.clone(),
-                    qos,
-                )
-                .unwrap();
-            // The node's log, as `ros2 topic echo /rosout` reads it.
-            let rosout = subscribe::<ros2_client::log::Log>(
-                &mut t,
-                &name("/rosout"),
-                ("rcl_interfaces", "Log"),
-                QosProfile::subscription_default()
-                    .reliability_reliable(WhenFull::DEFAULT)
-                    .durability(Durability::TransientLocal)
-                    .history(History::KeepLast { depth: 100 }),
-            )
-            .unwrap();
-            let getter = t
-                .create_client::<GetParametersRequest, GetParametersResponse>(
-                    ServiceMapping::Enhanced,
-                    &Name::new("/mini_decision", "get_parameters").unwrap(),
-                    &ServiceTypeName::new("rcl_interfaces", "GetParameters"),
-                    reliable_qos(1),
-                    reliable_qos(1),
-                )
-                .unwrap();
-            let spinner = t.spinner().unwrap();
-            tokio::spawn(spinner.spin());
-            let mut states = std::pin::pin!(states.async_stream());
-            timeout(Duration::from_secs(20), until_policy(&mut states, &rainbow))
-                .await
-                .expect("starts on rainbow");
+    let active = ddqn.clone();
+    let summary = beside_node(options(cfg, 162, None), |mut t| async move {
+        let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
+        let setter = param_client(&mut t, "/mini_decision", "set_parameters", "SetParameters");
+        // The node's log, as `ros2 topic echo /rosout` reads it.
+        let rosout = subscribe::<ros2_client::log::Log>(
+            &mut t,
+            &name("/rosout"),
+            ("rcl_interfaces", "Log"),
+            QosProfile::subscription_default()
+                .reliability_reliable(WhenFull::DEFAULT)
+                .durability(Durability::TransientLocal)
+                .history(History::KeepLast { depth: 100 }),
+        )
+        .unwrap();
+        let getter = param_client(&mut t, "/mini_decision", "get_parameters", "GetParameters");
+        let spinner = t.spinner().unwrap();
+        tokio::spawn(spinner.spin());
+        let mut states = std::pin::pin!(states.async_stream());
+        timeout(Duration::from_secs(20), until_policy(&mut states, &rainbow))
+            .await
+            .expect("starts on rainbow");
 
-            let (ok, reason) = set_param(&t, &client, "policy_path", "ddqn.onnx").await;
-            assert!(ok, "{reason}");
-            // The first tick after the reply runs the new policy.
-            let replied = now_ns();
-            let next = timeout(
-                Duration::from_secs(10),
-                first_state_after(&mut states, replied),
-            )
-            .await
-            .expect("the node ticks after the swap");
-            assert_eq!(next.policy_id, ddqn, "tick {} after the swap", next.tick);
-            // The swap is logged, to /rosout too, with both policies' ids.
-            let logged = format!("policy swapped: {rainbow} -> {ddqn}");
-            timeout(Duration::from_secs(10), async {
-                loop {
-                    let (log, _) = rosout.async_take().await.unwrap();
-                    if log.msg == logged {
-                        assert_eq!(log.level, ros2_client::log::Log::INFO);
-                        assert_eq!(log.name, "mini_decision");
-                        return;
-                    }
+        let (ok, reason) = set_param(&t, &setter, "policy_path", "ddqn.onnx").await;
+        assert!(ok, "{reason}");
+        // The first tick after the reply runs the new policy.
+        let replied = now_ns();
+        let next = timeout(
+            Duration::from_secs(10),
+            first_state_after(&mut states, replied),
+        )
+        .await
+        .expect("the node ticks after the swap");
+        assert_eq!(next.policy_id, ddqn, "tick {} after the swap", next.tick);
+        // The swap is logged, to /rosout too, with both policies' ids.
+        let logged = format!("policy swapped: {rainbow} -> {ddqn}");
+        timeout(Duration::from_secs(10), async {
+            loop {
+                let (log, _) = rosout.async_take().await.unwrap();
+                if log.msg == logged {
+                    assert_eq!(log.level, ros2_client::log::Log::INFO);
+                    assert_eq!(log.name, "mini_decision");
+                    return;
                 }
-            })
-            .await
-            .expect("the swap reaches /rosout");
+            }
+        })
+        .await
+        .expect("the swap reaches /rosout");
 
-            for (bad, why) in [
-                ("corrupt.onnx", "corrupt.onnx"),
-                ("missing.onnx", "missing.onnx"),
-                ("../outside.onnx", "only files under"),
-            ] {
-                let (ok, reason) = set_param(&t, &client, "policy_path", bad).await;
-                assert!(!ok, "{bad} was accepted");
-                assert!(reason.contains(why), "{bad}: {reason}");
-            }
-            // The refused files changed nothing: ddqn decides the next tick,
-            // and the parameter still names it.
-            let next = timeout(
-                Duration::from_secs(10),
-                first_state_after(&mut states, now_ns()),
-            )
-            .await
-            .expect("the node ticks after the refusals");
-            assert_eq!(next.policy_id, ddqn);
-            assert_eq!(
-                get_param(&t, &getter, "policy_path").await,
-                ParameterValue::String("ddqn.onnx".into())
-            );
-            // A shadow runs beside the active policy and is reported, never acting.
-            let (ok, reason) = set_param(&t, &client, "shadow_policy_path", "rainbow.onnx").await;
-            assert!(ok, "{reason}");
-            let shadowed = timeout(Duration::from_secs(10), async {
-                loop {
-                    let (s, _) = states.next().await.unwrap().unwrap();
-                    if s.shadow_policy_id == rainbow {
-                        return s;
-                    }
+        for (bad, why) in [
+            ("corrupt.onnx", "corrupt.onnx"),
+            ("missing.onnx", "missing.onnx"),
+            ("../outside.onnx", "only files under"),
+        ] {
+            let (ok, reason) = set_param(&t, &setter, "policy_path", bad).await;
+            assert!(!ok, "{bad} was accepted");
+            assert!(reason.contains(why), "{bad}: {reason}");
+        }
+        // The refused files changed nothing: ddqn decides the next tick,
+        // and the parameter still names it.
+        let next = timeout(
+            Duration::from_secs(10),
+            first_state_after(&mut states, now_ns()),
+        )
+        .await
+        .expect("the node ticks after the refusals");
+        assert_eq!(next.policy_id, ddqn);
+        assert_eq!(
+            get_param(&t, &getter, "policy_path").await,
+            ParameterValue::String("ddqn.onnx".into())
+        );
+        // A shadow runs beside the active policy and is reported, never acting.
+        let (ok, reason) = set_param(&t, &setter, "shadow_policy_path", "rainbow.onnx").await;
+        assert!(ok, "{reason}");
+        let shadowed = timeout(Duration::from_secs(10), async {
+            loop {
+                let (s, _) = states.next().await.unwrap().unwrap();
+                if s.shadow_policy_id == rainbow {
+                    return s;
                 }
-            })
-            .await
-            .expect("the shadow is reported");
-            assert_eq!(shadowed.policy_id, ddqn, "the shadow never acts");
-            assert!((0.0..=1.0).contains(&shadowed.shadow_agreement));
-            let (ok, reason) = set_param(&t, &client, "models_dir", "/tmp").await;
-            assert!(!ok && reason.contains("restart"), "{reason}");
-            // The period is live too: from 0.1 s to 0.3 s (a loaded machine
-            // can only lengthen the gaps, never shorten them).
-            let (ok, reason) =
-                set_value(&t, &client, "tick_period_s", ParameterValue::Double(0.3)).await;
-            assert!(ok, "{reason}");
-            let mut stamps = vec![first_state_after(&mut states, now_ns()).await];
-            for _ in 0..4 {
-                stamps.push(states.next().await.unwrap().unwrap().0);
             }
-            let mut gaps: Vec<i64> = stamps
-                .windows(2)
-                .map(|w| w[1].header.stamp.as_nanos() - w[0].header.stamp.as_nanos())
-                .collect();
-            gaps.sort_unstable();
-            assert!(gaps[gaps.len() / 2] >= 250_000_000, "gaps {gaps:?} ns");
-            let (ok, _) =
-                set_value(&t, &client, "tick_period_s", ParameterValue::Double(-1.0)).await;
-            assert!(!ok, "a negative period is refused");
-            let _ = stop.send(true);
-        };
-        let (summary, ()) = tokio::join!(node, test);
-        assert_eq!(summary.unwrap().policy_id, ddqn);
+        })
+        .await
+        .expect("the shadow is reported");
+        assert_eq!(shadowed.policy_id, ddqn, "the shadow never acts");
+        assert!((0.0..=1.0).contains(&shadowed.shadow_agreement));
+        let (ok, reason) = set_param(&t, &setter, "models_dir", "/tmp").await;
+        assert!(!ok && reason.contains("restart"), "{reason}");
+        // The period is live too: from 0.1 s to 0.3 s (a loaded machine
+        // can only lengthen the gaps, never shorten them).
+        let (ok, reason) =
+            set_value(&t, &setter, "tick_period_s", ParameterValue::Double(0.3)).await;
+        assert!(ok, "{reason}");
+        let mut stamps = vec![first_state_after(&mut states, now_ns()).await];
+        for _ in 0..4 {
+            stamps.push(states.next().await.unwrap().unwrap().0);
+        }
+        let mut gaps: Vec<i64> = stamps
+            .windows(2)
+            .map(|w| w[1].header.stamp.as_nanos() - w[0].header.stamp.as_nanos())
+            .collect();
+        gaps.sort_unstable();
+        assert!(gaps[gaps.len() / 2] >= 250_000_000, "gaps {gaps:?} ns");
+        let (ok, _) = set_value(&t, &setter, "tick_period_s", ParameterValue::Double(-1.0)).await;
+        assert!(!ok, "a negative period is refused");
     });
+    assert_eq!(summary.policy_id, active);
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -595,90 +583,62 @@ fn a_policy_emitting_nan_falls_back_and_undecodable_messages_are_counted() {
     std::fs::write(models.join("nan.onnx"), &bytes).unwrap();
     let mut cfg = config(&dir);
     cfg.policy_path = "nan.onnx".into();
-    let rt = runtime();
-    rt.block_on(async {
-        let (stop, stopped) = watch::channel(false);
-        let mut stop_rx = stopped.clone();
-        let node = node::run(options(cfg, 164, None), async move {
-            let _ = stop_rx.wait_for(|s| *s).await;
-        });
-        let test = async {
-            let mut t = tester(164);
-            let agenda = advertise::<msg::AgendaEvent>(
-                &mut t,
-                &name("/mini/agenda"),
-                AGENDA_TYPE,
-                reliable_qos(32),
-            )
-            .unwrap();
-            let junk =
-                advertise::<NotFaces>(&mut t, &name("/mini/faces"), FACES_TYPE, sensor_qos())
-                    .unwrap();
-            let states = subscribe::<msg::DecisionState>(
-                &mut t,
-                &name("/mini/decision/state"),
-                STATE_TYPE,
-                reliable_qos(10),
-            )
-            .unwrap();
-            let commands = subscribe::<msg::ActionCommand>(
-                &mut t,
-                &name("/mini/decision/action"),
-                ACTION_TYPE,
-                latched_qos(),
-            )
-            .unwrap();
-            let spinner = t.spinner().unwrap();
-            tokio::spawn(spinner.spin());
-            let mut states = std::pin::pin!(states.async_stream());
-            let mut commands = std::pin::pin!(commands.async_stream());
-            let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
-            let mut fell_back = None;
-            let mut rejected = 0;
-            while tokio::time::Instant::now() < deadline && (fell_back.is_none() || rejected == 0) {
-                let _ = agenda.publish(msg::AgendaEvent {
-                    header: msg::Header::at(now_ns(), "agenda"),
-                    kind: msg::AgendaEvent::KIND_REMINDER,
-                    priority: msg::AgendaEvent::PRIORITY_MODERATE,
-                    id: "r1".into(),
-                    text: "take a break".into(),
-                });
-                let _ = junk.publish(NotFaces { frame: 1 });
-                if let Ok(Some(Ok((s, _)))) =
-                    timeout(Duration::from_millis(100), states.next()).await
-                {
-                    rejected = rejected.max(s.inputs_rejected);
-                    if s.fallback && fell_back.is_none() {
-                        fell_back = Some(s);
-                    }
+    let summary = beside_node(options(cfg, 164, None), |mut t| async move {
+        let agenda = advertise::<msg::AgendaEvent>(
+            &mut t,
+            &name("/mini/agenda"),
+            AGENDA_TYPE,
+            reliable_qos(32),
+        )
+        .unwrap();
+        let junk =
+            advertise::<NotFaces>(&mut t, &name("/mini/faces"), FACES_TYPE, sensor_qos()).unwrap();
+        let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
+        let commands = latched_reader(&mut t, "/mini/decision/action");
+        let spinner = t.spinner().unwrap();
+        tokio::spawn(spinner.spin());
+        let mut states = std::pin::pin!(states.async_stream());
+        let mut commands = std::pin::pin!(commands.async_stream());
+        let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+        let mut fell_back = None;
+        let mut rejected = 0;
+        while tokio::time::Instant::now() < deadline && (fell_back.is_none() || rejected == 0) {
+            let _ = agenda.publish(msg::AgendaEvent {
+                header: msg::Header::at(now_ns(), "agenda"),
+                kind: msg::AgendaEvent::KIND_REMINDER,
+                priority: msg::AgendaEvent::PRIORITY_MODERATE,
+                id: "r1".into(),
+                text: "take a break".into(),
+            });
+            let _ = junk.publish(NotFaces { frame: 1 });
+            if let Ok(Some(Ok((s, _)))) = timeout(Duration::from_millis(100), states.next()).await {
+                rejected = rejected.max(s.inputs_rejected);
+                if s.fallback && fell_back.is_none() {
+                    fell_back = Some(s);
                 }
             }
-            let s = fell_back.expect("the NaN policy made the heuristic decide");
-            assert_eq!(s.policy_id, mini_decision::decision::HEURISTIC_ID);
-            assert!(s.policy_faults >= 1);
-            assert_eq!(s.agenda_priority, 2);
-            assert!(rejected >= 1, "undecodable faces were counted");
-            // Commands kept coming: the behaviour layer is never left without one.
-            let mut got_heuristic_command = false;
-            while let Ok(Some(Ok((c, _)))) = timeout(Duration::from_secs(2), commands.next()).await
-            {
-                if c.fallback {
-                    got_heuristic_command = true;
-                    assert!(c.action_values.is_empty());
-                    break;
-                }
+        }
+        let s = fell_back.expect("the NaN policy made the heuristic decide");
+        assert_eq!(s.policy_id, mini_decision::decision::HEURISTIC_ID);
+        assert!(s.policy_faults >= 1);
+        assert_eq!(s.agenda_priority, 2);
+        assert!(rejected >= 1, "undecodable faces were counted");
+        // Commands kept coming: the behaviour layer is never left without one.
+        let mut got_heuristic_command = false;
+        while let Ok(Some(Ok((c, _)))) = timeout(Duration::from_secs(2), commands.next()).await {
+            if c.fallback {
+                got_heuristic_command = true;
+                assert!(c.action_values.is_empty());
+                break;
             }
-            assert!(
-                got_heuristic_command,
-                "the heuristic's decision was published as a command"
-            );
-            let _ = stop.send(true);
-        };
-        let (summary, ()) = tokio::join!(node, test);
-        let summary = summary.unwrap();
-        assert!(summary.policy_faults >= 1);
-        assert!(summary.inputs_rejected >= 1);
+        }
+        assert!(
+            got_heuristic_command,
+            "the heuristic's decision was published as a command"
+        );
     });
+    assert!(summary.policy_faults >= 1);
+    assert!(summary.inputs_rejected >= 1);
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -692,95 +652,65 @@ fn a_policy_emitting_nan_falls_back_and_undecodable_messages_are_counted() {
 #[test]
 fn a_sensor_flood_is_counted_and_the_tick_goes_on() {
     let dir = temp_dir("flood");
-    let rt = runtime();
-    rt.block_on(async {
-        let (stop, stopped) = watch::channel(false);
-        let mut stop_rx = stopped.clone();
-        let mut cfg = config(&dir);
-        cfg.diagnostics_period_s = 0.1;
-        let node = node::run(options(cfg, 166, None), async move {
-            let _ = stop_rx.wait_for(|s| *s).await;
-        });
-        let test = async {
-            let mut t = tester(166);
-            let faces = advertise::<msg::Detection2DArray>(
-                &mut t,
-                &name("/mini/faces"),
-                FACES_TYPE,
-                sensor_qos(),
-            )
-            .unwrap();
-            let states = subscribe::<msg::DecisionState>(
-                &mut t,
-                &name("/mini/decision/state"),
-                STATE_TYPE,
-                reliable_qos(10),
-            )
-            .unwrap();
-            let diagnostics = subscribe::<msg::DiagnosticArray>(
-                &mut t,
-                &name("/diagnostics"),
-                DIAGNOSTICS_TYPE,
-                reliable_qos(10),
-            )
-            .unwrap();
-            let spinner = t.spinner().unwrap();
-            tokio::spawn(spinner.spin());
-            let mut states = std::pin::pin!(states.async_stream());
-            let mut diagnostics = std::pin::pin!(diagnostics.async_stream());
-            // Until the node takes our faces: the writer is matched.
-            let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+    let mut cfg = config(&dir);
+    cfg.diagnostics_period_s = 0.1;
+    let summary = beside_node(options(cfg, 166, None), |mut t| async move {
+        let faces = writer::<msg::Detection2DArray>(&mut t, "/mini/faces", FACES_TYPE);
+        let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
+        let diagnostics = reader::<msg::DiagnosticArray>(&mut t, "/diagnostics", DIAGNOSTICS_TYPE);
+        let spinner = t.spinner().unwrap();
+        tokio::spawn(spinner.spin());
+        let mut states = std::pin::pin!(states.async_stream());
+        let mut diagnostics = std::pin::pin!(diagnostics.async_stream());
+        // Until the node takes our faces: the writer is matched.
+        let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+        loop {
+            assert!(tokio::time::Instant::now() < deadline, "faces never taken");
+            let _ = faces.publish(face_msg(0.95));
+            if let Ok(Some(Ok((s, _)))) = timeout(Duration::from_millis(50), states.next()).await
+                && s.user > 0.0
+            {
+                break;
+            }
+        }
+        // The flood, written without yielding: the node's loop (on this
+        // thread) takes nothing meanwhile.
+        const FLOOD: u64 = 5000;
+        for _ in 0..FLOOD {
+            let _ = faces.publish(face_msg(0.95));
+        }
+        let flooded = now_ns();
+        let missed = timeout(Duration::from_secs(10), async {
             loop {
-                assert!(tokio::time::Instant::now() < deadline, "faces never taken");
-                let _ = faces.publish(face_msg(0.95));
-                if let Ok(Some(Ok((s, _)))) =
-                    timeout(Duration::from_millis(50), states.next()).await
-                    && s.user > 0.0
-                {
-                    break;
+                let (d, _) = diagnostics.next().await.unwrap().unwrap();
+                let value = |k: &str| {
+                    d.status[0]
+                        .values
+                        .iter()
+                        .find(|kv| kv.key == k)
+                        .map(|kv| kv.value.parse::<u64>().unwrap())
+                };
+                let missed = value("missed_faces").expect("missed_faces reported");
+                if d.header.stamp.as_nanos() > flooded && missed > 0 {
+                    return missed;
                 }
             }
-            // The flood, written without yielding: the node's loop (on this
-            // thread) takes nothing meanwhile.
-            const FLOOD: u64 = 5000;
-            for _ in 0..FLOOD {
-                let _ = faces.publish(face_msg(0.95));
-            }
-            let flooded = now_ns();
-            let missed = timeout(Duration::from_secs(10), async {
-                loop {
-                    let (d, _) = diagnostics.next().await.unwrap().unwrap();
-                    let value = |k: &str| {
-                        d.status[0]
-                            .values
-                            .iter()
-                            .find(|kv| kv.key == k)
-                            .map(|kv| kv.value.parse::<u64>().unwrap())
-                    };
-                    let missed = value("missed_faces").expect("missed_faces reported");
-                    if d.header.stamp.as_nanos() > flooded && missed > 0 {
-                        return missed;
-                    }
-                }
-            })
-            .await
-            .expect("the flood is reported");
-            println!("flood: {missed} of {FLOOD} face messages missed");
-            assert!(
-                (FLOOD / 2..FLOOD).contains(&missed),
-                "{missed} of {FLOOD} missed"
-            );
-            // The tick went on: three more ticks, in order, after the flood.
-            let mut after = vec![first_state_after(&mut states, flooded).await.tick];
-            for _ in 0..2 {
-                after.push(states.next().await.unwrap().unwrap().0.tick);
-            }
-            assert!(after.windows(2).all(|w| w[0] < w[1]), "{after:?}");
-            let _ = stop.send(true);
-        };
-        let (summary, ()) = tokio::join!(node, test);
-        assert_eq!(summary.unwrap().inputs_rejected, 0);
+        })
+        .await
+        .expect("the flood is reported");
+        println!("flood: {missed} of {FLOOD} face messages missed");
+        assert!(
+            (FLOOD / 2..FLOOD).contains(&missed),
+            "{missed} of {FLOOD} missed"
+        );
+        // The tick went on: three more ticks, in order, after the flood.
+        let mut after = vec![first_state_after(&mut states, flooded).await.tick];
+        for _ in 0..2 {
+            after.push(states.next().await.unwrap().unwrap().0.tick);
+        }
+        assert!(after.windows(2).all(|w| w[0] < w[1]), "{after:?}");
     });
+    assert_eq!(summary.inputs_rejected, 0);
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -789,92 +719,54 @@ fn a_sensor_flood_is_counted_and_the_tick_goes_on() {
 #[test]
 fn remapped_names_are_the_ones_on_the_graph() {
     let dir = temp_dir("remap");
-    let rt = runtime();
-    rt.block_on(async {
-        let (stop, stopped) = watch::channel(false);
-        let mut stop_rx = stopped.clone();
-        let mut opts = options(config(&dir), 168, None);
-        let args: Vec<String> = [
-            "-r",
-            "__node:=brain",
-            "-r",
-            "__ns:=/robot1",
-            "-r",
-            "/mini/faces:=/camera/faces",
-            "-r",
-            "/mini/decision/state:=decision_state",
-        ]
-        .map(String::from)
-        .to_vec();
-        opts.ros = RosArgs::parse(&args, NODE_NAME).unwrap();
-        let node = node::run(opts, async move {
-            let _ = stop_rx.wait_for(|s| *s).await;
-        });
-        let test = async {
-            let mut t = tester(168);
-            let faces = advertise::<msg::Detection2DArray>(
-                &mut t,
-                &name("/camera/faces"),
-                FACES_TYPE,
-                sensor_qos(),
-            )
-            .unwrap();
-            // A relative remap target lands in the node's namespace.
-            let states = subscribe::<msg::DecisionState>(
-                &mut t,
-                &name("/robot1/decision_state"),
-                STATE_TYPE,
-                reliable_qos(10),
-            )
-            .unwrap();
-            let diagnostics = subscribe::<msg::DiagnosticArray>(
-                &mut t,
-                &name("/diagnostics"),
-                DIAGNOSTICS_TYPE,
-                reliable_qos(10),
-            )
-            .unwrap();
-            let getter = t
-                .create_client::<GetParametersRequest, GetParametersResponse>(
-                    ServiceMapping::Enhanced,
-                    &Name::new("/robot1/brain", "get_parameters").unwrap(),
-                    &ServiceTypeName::new("rcl_interfaces", "GetParameters"),
-                    reliable_qos(1),
-                    reliable_qos(1),
-                )
-                .unwrap();
-            let spinner = t.spinner().unwrap();
-            tokio::spawn(spinner.spin());
-            let mut states = std::pin::pin!(states.async_stream());
-            let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
-            loop {
-                assert!(
-                    tokio::time::Instant::now() < deadline,
-                    "no state with our faces on /robot1/decision_state"
-                );
-                let _ = faces.publish(face_msg(0.95));
-                if let Ok(Some(Ok((s, _)))) =
-                    timeout(Duration::from_millis(50), states.next()).await
-                    && s.user > 0.0
-                {
-                    break;
-                }
-            }
-            assert_eq!(
-                get_param(&t, &getter, "tick_period_s").await,
-                ParameterValue::Double(0.1),
-                "the parameter services are /robot1/brain's"
+    let mut opts = options(config(&dir), 168, None);
+    let args: Vec<String> = [
+        "-r",
+        "__node:=brain",
+        "-r",
+        "__ns:=/robot1",
+        "-r",
+        "/mini/faces:=/camera/faces",
+        "-r",
+        "/mini/decision/state:=decision_state",
+    ]
+    .map(String::from)
+    .to_vec();
+    opts.ros = RosArgs::parse(&args, NODE_NAME).unwrap();
+    let summary = beside_node(opts, |mut t| async move {
+        let faces = writer::<msg::Detection2DArray>(&mut t, "/camera/faces", FACES_TYPE);
+        // A relative remap target lands in the node's namespace.
+        let states = reader::<msg::DecisionState>(&mut t, "/robot1/decision_state", STATE_TYPE);
+        let diagnostics = reader::<msg::DiagnosticArray>(&mut t, "/diagnostics", DIAGNOSTICS_TYPE);
+        let getter = param_client(&mut t, "/robot1/brain", "get_parameters", "GetParameters");
+        let spinner = t.spinner().unwrap();
+        tokio::spawn(spinner.spin());
+        let mut states = std::pin::pin!(states.async_stream());
+        let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+        loop {
+            assert!(
+                tokio::time::Instant::now() < deadline,
+                "no state with our faces on /robot1/decision_state"
             );
-            let (d, _) = timeout(Duration::from_secs(5), diagnostics.async_take())
-                .await
-                .expect("diagnostics are published")
-                .unwrap();
-            assert_eq!(d.status[0].name, "brain: decision loop");
-            let _ = stop.send(true);
-        };
-        let (summary, ()) = tokio::join!(node, test);
-        summary.unwrap();
+            let _ = faces.publish(face_msg(0.95));
+            if let Ok(Some(Ok((s, _)))) = timeout(Duration::from_millis(50), states.next()).await
+                && s.user > 0.0
+            {
+                break;
+            }
+        }
+        assert_eq!(
+            get_param(&t, &getter, "tick_period_s").await,
+            ParameterValue::Double(0.1),
+            "the parameter services are /robot1/brain's"
+        );
+        let (d, _) = timeout(Duration::from_secs(5), diagnostics.async_take())
+            .await
+            .expect("diagnostics are published")
+            .unwrap();
+        assert_eq!(d.status[0].name, "brain: decision loop");
     });
+    assert!(summary.ticks > 0);
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -917,53 +809,30 @@ fn a_late_joiner_gets_the_command_decided_before_it_started() {
     std::fs::write(models.join("wait.onnx"), always_wait()).unwrap();
     let mut cfg = config(&dir);
     cfg.policy_path = "wait.onnx".into();
-    let rt = runtime();
-    rt.block_on(async {
-        let (stop, stopped) = watch::channel(false);
-        let mut stop_rx = stopped.clone();
-        let node = node::run(options(cfg, 169, None), async move {
-            let _ = stop_rx.wait_for(|s| *s).await;
-        });
-        let test = async {
-            let mut t = tester(169);
-            let states = subscribe::<msg::DecisionState>(
-                &mut t,
-                &name("/mini/decision/state"),
-                STATE_TYPE,
-                reliable_qos(10),
-            )
-            .unwrap();
-            let spinner = t.spinner().unwrap();
-            tokio::spawn(spinner.spin());
-            let mut states = std::pin::pin!(states.async_stream());
-            let tick = timeout(Duration::from_secs(20), async {
-                loop {
-                    let (s, _) = states.next().await.unwrap().unwrap();
-                    if s.tick >= 10 {
-                        return s.tick;
-                    }
+    let summary = beside_node(options(cfg, 169, None), |mut t| async move {
+        let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
+        let spinner = t.spinner().unwrap();
+        tokio::spawn(spinner.spin());
+        let mut states = std::pin::pin!(states.async_stream());
+        let tick = timeout(Duration::from_secs(20), async {
+            loop {
+                let (s, _) = states.next().await.unwrap().unwrap();
+                if s.tick >= 10 {
+                    return s.tick;
                 }
-            })
+            }
+        })
+        .await
+        .expect("the node ticks");
+        let late = latched_reader(&mut t, "/mini/decision/action");
+        let (cmd, _) = timeout(Duration::from_secs(10), late.async_take())
             .await
-            .expect("the node ticks");
-            let late = subscribe::<msg::ActionCommand>(
-                &mut t,
-                &name("/mini/decision/action"),
-                ACTION_TYPE,
-                latched_qos(),
-            )
+            .expect("a late joiner receives the latched command")
             .unwrap();
-            let (cmd, _) = timeout(Duration::from_secs(10), late.async_take())
-                .await
-                .expect("a late joiner receives the latched command")
-                .unwrap();
-            assert_eq!(cmd.action_name, "wait");
-            assert_eq!(cmd.tick, 1, "decided at the first tick, before tick {tick}");
-            let _ = stop.send(true);
-        };
-        let (summary, ()) = tokio::join!(node, test);
-        assert_eq!(summary.unwrap().commands, 1, "wait, once");
+        assert_eq!(cmd.action_name, "wait");
+        assert_eq!(cmd.tick, 1, "decided at the first tick, before tick {tick}");
     });
+    assert_eq!(summary.commands, 1, "wait, once");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -1025,51 +894,28 @@ fn a_recording_replays_to_the_live_nodes_decisions() {
         max_bytes: 64 << 20,
         max_age: Duration::from_secs(1),
     });
-    let rt = runtime();
-    rt.block_on(async {
-        let (stop, stopped) = watch::channel(false);
-        let mut stop_rx = stopped.clone();
-        let node = node::run(opts, async move {
-            let _ = stop_rx.wait_for(|s| *s).await;
-        });
-        let test = async {
-            let mut t = tester(165);
-            let faces = advertise::<msg::Detection2DArray>(
-                &mut t,
-                &name("/mini/faces"),
-                FACES_TYPE,
-                sensor_qos(),
-            )
-            .unwrap();
-            let light = advertise::<msg::Illuminance>(
-                &mut t,
-                &name("/mini/light"),
-                LIGHT_TYPE,
-                sensor_qos(),
-            )
-            .unwrap();
-            let spinner = t.spinner().unwrap();
-            tokio::spawn(spinner.spin());
-            // Four seconds of a user coming and going.
-            for k in 0..80u32 {
-                let score = if (k / 20) % 2 == 0 { 0.95 } else { 0.1 };
-                let _ = faces.publish(face_msg(score));
-                // The light only in the first half second: later files
-                // know it only from the memory they start with.
-                if k < 10 {
-                    let _ = light.publish(msg::Illuminance {
-                        header: msg::Header::at(now_ns(), "light"),
-                        illuminance: 400.0,
-                        variance: 0.0,
-                    });
-                }
-                sleep(Duration::from_millis(50)).await;
+    let summary = beside_node(opts, |mut t| async move {
+        let faces = writer::<msg::Detection2DArray>(&mut t, "/mini/faces", FACES_TYPE);
+        let light = writer::<msg::Illuminance>(&mut t, "/mini/light", LIGHT_TYPE);
+        let spinner = t.spinner().unwrap();
+        tokio::spawn(spinner.spin());
+        // Four seconds of a user coming and going.
+        for k in 0..80u32 {
+            let score = if (k / 20) % 2 == 0 { 0.95 } else { 0.1 };
+            let _ = faces.publish(face_msg(score));
+            // The light only in the first half second: later files
+            // know it only from the memory they start with.
+            if k < 10 {
+                let _ = light.publish(msg::Illuminance {
+                    header: msg::Header::at(now_ns(), "light"),
+                    illuminance: 400.0,
+                    variance: 0.0,
+                });
             }
-            let _ = stop.send(true);
-        };
-        let (summary, ()) = tokio::join!(node, test);
-        assert!(summary.unwrap().ticks >= 20);
+            sleep(Duration::from_millis(50)).await;
+        }
     });
+    assert!(summary.ticks >= 20);
     let mut files: Vec<PathBuf> = std::fs::read_dir(&rec)
         .unwrap()
         .map(|e| e.unwrap().path())
