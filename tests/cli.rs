@@ -344,7 +344,8 @@ fn policy_re_export_writes_the_folded_file_and_refuses_foreign_ones() {
 }
 
 /// The README's first command, shortened: the node and a simulated Mini
-/// talking over real DDS, faster than real time, with the live status line.
+/// talking over real DDS, faster than real time (a minute of the robot's
+/// time in 6 s), with the live status line.
 #[test]
 fn the_node_runs_with_a_simulated_robot() {
     let dir = std::env::temp_dir().join(format!("mini-cli-simrobot-{}", std::process::id()));
@@ -355,7 +356,7 @@ fn the_node_runs_with_a_simulated_robot() {
             "node",
             "--simulated-robot",
             "--ticks",
-            "40",
+            "120",
             "--speed",
             "10",
         ])
@@ -368,7 +369,7 @@ fn the_node_runs_with_a_simulated_robot() {
     let err = stderr(&o);
     assert!(o.status.success(), "{err}");
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("a JSON summary");
-    assert_eq!(v["ticks"], 40, "{v}");
+    assert_eq!(v["ticks"], 120, "{v}");
     assert!(v["commands"].as_u64().unwrap() > 0, "{v}");
     assert_eq!(v["policy_faults"], 0, "{v}");
     assert_eq!(v["inputs_rejected"], 0, "{v}");
@@ -379,7 +380,7 @@ fn the_node_runs_with_a_simulated_robot() {
         "status line: {status:?}"
     );
     let saved = mini_decision::decision::SavedState::load(&state).unwrap();
-    assert_eq!(saved.tick, 40);
+    assert_eq!(saved.tick, 120);
     // The simulated robot's faces and light reached the node.
     let inputs = saved.inputs.expect("the inputs' memory is saved");
     assert!(

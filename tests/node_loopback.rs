@@ -289,6 +289,18 @@ where
     }
 }
 
+/// [`first_state_after`], or the test fails within 10 s.
+async fn next_state_after<S>(states: &mut S, ns: i64) -> msg::DecisionState
+where
+    S: futures::Stream<
+            Item = ros2_client::ReadResult<(msg::DecisionState, ros2_client::MessageInfo)>,
+        > + Unpin,
+{
+    timeout(Duration::from_secs(10), first_state_after(states, ns))
+        .await
+        .expect("the node publishes its state")
+}
+
 async fn get_param(
     t: &Node,
     client: &ros2_client::service::Client<GetParametersRequest, GetParametersResponse>,
@@ -434,9 +446,9 @@ fn a_valid_policy_swaps_in_and_an_invalid_one_is_refused() {
         let (ok, reason) =
             set_value(&t, &setter, "tick_period_s", ParameterValue::Double(0.3)).await;
         assert!(ok, "{reason}");
-        let mut stamps = vec![first_state_after(&mut states, now_ns()).await];
+        let mut stamps = vec![next_state_after(&mut states, now_ns()).await];
         for _ in 0..4 {
-            stamps.push(states.next().await.unwrap().unwrap().0);
+            stamps.push(next_state_after(&mut states, 0).await);
         }
         let mut gaps: Vec<i64> = stamps
             .windows(2)
@@ -642,10 +654,6 @@ fn a_policy_emitting_nan_falls_back_and_undecodable_messages_are_counted() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// Ticks that fall behind are skipped and counted, never bunched: on a
-/// paused clock, when the loop is held up 3.5 periods after the tick at
-/// 0.5 s, the slot at 1.0 s runs once, late, the slots at 1.5 and 2.0 s are
-/// skipped (and counted), and the next tick waits for 2.5 s.
 /// A sensor flood: thousands of face messages at once. The reader keeps
 /// the newest few (sensor-data QoS), the node counts the rest as missed on
 /// /diagnostics, and the tick goes on.
@@ -704,9 +712,9 @@ fn a_sensor_flood_is_counted_and_the_tick_goes_on() {
             "{missed} of {FLOOD} missed"
         );
         // The tick went on: three more ticks, in order, after the flood.
-        let mut after = vec![first_state_after(&mut states, flooded).await.tick];
+        let mut after = vec![next_state_after(&mut states, flooded).await.tick];
         for _ in 0..2 {
-            after.push(states.next().await.unwrap().unwrap().0.tick);
+            after.push(next_state_after(&mut states, 0).await.tick);
         }
         assert!(after.windows(2).all(|w| w[0] < w[1]), "{after:?}");
     });
@@ -836,6 +844,10 @@ fn a_late_joiner_gets_the_command_decided_before_it_started() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Ticks that fall behind are skipped and counted, never bunched: on a
+/// paused clock, when the loop is held up 3.5 periods after the tick at
+/// 0.5 s, the slot at 1.0 s runs once, late, the slots at 1.5 and 2.0 s are
+/// skipped (and counted), and the next tick waits for 2.5 s.
 #[test]
 fn late_ticks_are_skipped_not_bunched() {
     let rt = tokio::runtime::Builder::new_current_thread()

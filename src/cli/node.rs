@@ -69,6 +69,9 @@ pub fn run(args: &NodeArgs, ros_args: &[String]) -> Result<()> {
     config.tick_period_s /= args.speed;
     config.face_timeout_s /= args.speed;
     config.light_timeout_s /= args.speed;
+    config
+        .validate()
+        .map_err(|e| anyhow::anyhow!("with --speed {}: {e}", args.speed))?;
     let domain_id = node::domain_id_from_env()?;
     let opts = RunOptions {
         config: config.clone(),

@@ -59,11 +59,14 @@ pub enum Rejection {
     UnknownConstant,
     /// Stamped further in the future than allowed.
     FutureStamp,
-    /// Stamped before the last accepted message of its stream.
+    /// Stamped before the last accepted message of its sensor stream.
     OutOfOrder,
     /// The agenda queue is full.
     QueueFull,
 }
+
+/// The agenda's index among the streams (faces, light, touch, agenda).
+const AGENDA: usize = 3;
 
 /// This many messages in a row stamped before a stream's last accepted one
 /// mean its publisher's clock stepped back (an NTP correction, a driver
@@ -126,9 +129,15 @@ pub struct InputMemory {
     pub face_since_tick: bool,
     pub touch_since_tick: bool,
     pub last_stamp: [i64; 4],
-    /// Messages in a row refused as out of order, per stream.
-    #[serde(default)]
+    /// Messages in a row refused as out of order, per stream. Left out of
+    /// the file while all zero, so that the files of earlier versions and
+    /// these read alike.
+    #[serde(default, skip_serializing_if = "no_run")]
     pub out_of_order_run: [u32; 4],
+}
+
+fn no_run(r: &[u32; 4]) -> bool {
+    r.iter().all(|&n| n == 0)
 }
 
 /// An agenda event waiting to be offered to the model.
@@ -248,8 +257,10 @@ impl Inputs {
         if stamp > now_ns.saturating_add(self.config.max_future_ns) {
             return Err(Rejection::FutureStamp);
         }
-        if stamp < self.last_stamp[stream] {
-            self.out_of_order_run[stream] += 1;
+        // Agenda events are reliable and must not be lost: an earlier stamp
+        // (another publisher's clock) is no reason to drop one.
+        if stamp < self.last_stamp[stream] && stream != AGENDA {
+            self.out_of_order_run[stream] = self.out_of_order_run[stream].saturating_add(1);
             if self.out_of_order_run[stream] < CLOCK_STEP_RUN {
                 return Err(Rejection::OutOfOrder);
             }
@@ -303,7 +314,7 @@ impl Inputs {
                 if self.agenda.len() >= self.config.agenda_queue_max {
                     return Err(Rejection::QueueFull);
                 }
-                self.check_stamp(3, now_ns, &m.header)?;
+                self.check_stamp(AGENDA, now_ns, &m.header)?;
                 self.agenda.push_back(queued);
             }
         }

@@ -185,6 +185,12 @@ mod tests {
             let input = Tensor::from_shape(&shape, &values).unwrap();
             let tract = softmax_only(&shape);
             let mut ours = tract.clone();
+            let rows_kernel =
+                tract_onnx::tract_core::tract_linalg::routines::softmax_rows_f32().is_some();
+            if rows_kernel && shape[2] % 4 == 0 {
+                assert_eq!(replace_softmaxes(&mut ours).unwrap(), 0, "left to tract");
+                continue;
+            }
             assert_eq!(replace_softmaxes(&mut ours).unwrap(), 1);
             assert_eq!(
                 bits(&run(ours, &input)),

@@ -472,7 +472,8 @@ pub async fn run(
     // Let the spinner finish (it holds the parameter services) before the
     // DDS participant goes, so that peers are told we left.
     drop(node); // tells the spinner to stop
-    let _ = tokio::time::timeout(Duration::from_secs(1), spin).await;
+    // Half a second, so that the node is gone within a second of a signal.
+    let _ = tokio::time::timeout(Duration::from_millis(500), spin).await;
     Ok(summary)
 }
 
@@ -516,7 +517,11 @@ fn apply(
             live.diag_every = Duration::from_secs_f64(cfg.diagnostics_period_s);
             live.save_every = cfg.save_every_ticks as u64;
             if cfg.tick_period() != live.ticker.period() {
-                live.ticker = Ticker::new(cfg.tick_period());
+                // The next tick one new period from now: not at once, which
+                // would run two ticks back to back when the change is
+                // applied at the start of a tick.
+                let next = tokio::time::Instant::now() + cfg.tick_period();
+                live.ticker = Ticker::starting(next, cfg.tick_period());
             }
         }
     }
@@ -547,8 +552,14 @@ pub struct Ticker {
 }
 
 impl Ticker {
+    /// A schedule whose first tick is now.
     pub fn new(period: Duration) -> Self {
-        let mut interval = tokio::time::interval(period);
+        Self::starting(tokio::time::Instant::now(), period)
+    }
+
+    /// A schedule whose first tick is at `start`.
+    pub fn starting(start: tokio::time::Instant, period: Duration) -> Self {
+        let mut interval = tokio::time::interval_at(start, period);
         interval.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
         Ticker {
             interval,
@@ -592,12 +603,17 @@ impl Gaps {
             Input::Touch(_) => 2,
             Input::Agenda(_) => 3,
         };
+        // A restarted writer has a new GID, so a new entry. Best-effort
+        // samples can arrive reordered: a late one fills no gap (it was
+        // counted as missed) and does not move the mark back.
         let seq = info.sequence_number();
-        if let Some(prev) = self.last.insert((topic, info.publisher_gid()), seq) {
-            // A writer that restarted begins again at 1: no gap to count.
-            if seq > prev + 1 {
-                self.missed[topic] += (seq - prev - 1) as u64;
-            }
+        let last = self
+            .last
+            .entry((topic, info.publisher_gid()))
+            .or_insert(seq - 1);
+        if seq > *last {
+            self.missed[topic] += (seq - *last - 1) as u64;
+            *last = seq;
         }
     }
 }

@@ -167,6 +167,16 @@ impl NodeConfig {
             if !(v.is_finite() && v > 0.0) {
                 return fail(name, format!("must be a positive number, got {v}"));
             }
+            // Beyond this a duration overflows, and nothing needs it.
+            if v > 1e6 {
+                return fail(name, format!("must be at most 1e6, got {v}"));
+            }
+        }
+        if self.tick_period_s < 1e-3 {
+            return fail(
+                "tick_period_s",
+                format!("must be at least 0.001 s, got {}", self.tick_period_s),
+            );
         }
         if !(0.0..=1.0).contains(&self.face_score_threshold) {
             return fail(
@@ -387,6 +397,13 @@ mod tests {
     fn wrong_values_and_unknown_names_are_refused_by_name() {
         let e = NodeConfig::load(&[], &[("tick_period_s".into(), "-1".into())], "/n").unwrap_err();
         assert!(e.to_string().contains("tick_period_s"), "{e}");
+        for (name, v) in [
+            ("tick_period_s", "1e-12"),
+            ("diagnostics_period_s", "1e300"),
+        ] {
+            let e = NodeConfig::load(&[], &[(name.into(), v.into())], "/n").unwrap_err();
+            assert!(e.to_string().contains(name), "{e}");
+        }
         let e = NodeConfig::load(&[], &[("tick_periodd".into(), "1".into())], "/n").unwrap_err();
         assert!(e.to_string().contains("tick_periodd"), "{e}");
         let e =

@@ -296,21 +296,21 @@ def swap_policy(dp, reliable, states, path, active_id):
                 time.sleep(0.02)
         sys.exit("no SetParameters reply from the node")
 
-    def policy_now():
-        deadline = time.time() + 10
+    def states_after(reply_time, seconds=10):
+        """The policy ids of the states stamped after `reply_time`."""
+        deadline = time.time() + seconds
         while time.time() < deadline:
-            got = states.take(N=10)
-            if got:
-                return got[-1].policy_id
+            for s in states.take(N=10):
+                if s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 > reply_time:
+                    yield s.policy_id
             time.sleep(0.05)
-        sys.exit("no DecisionState after the parameter request")
 
     results = set_policy("no-such-policy.onnx", lambda r: False)
     if len(results) != 1 or results[0].successful or "no-such-policy.onnx" not in results[0].reason:
         sys.exit("a missing policy file was not refused with its name: %r" % (results,))
-    states.take(N=100)
-    if policy_now() != active_id:
-        sys.exit("a refused policy changed the active one")
+    after = list(states_after(time.time(), seconds=1))
+    if not after or any(p != active_id for p in after):
+        sys.exit("a refused policy changed the active one: %r" % (after,))
     print("policy_path refused: %s" % results[0].reason)
 
     want = hashlib.sha256(open(path, "rb").read()).hexdigest()[:12]
@@ -318,9 +318,9 @@ def swap_policy(dp, reliable, states, path, active_id):
     results = set_policy(os.path.basename(path), refused)
     if len(results) != 1 or not results[0].successful:
         sys.exit("a valid policy was refused: %r" % (results,))
-    states.take(N=100)
-    if policy_now() != want:
-        sys.exit("the node did not swap to policy %s" % want)
+    after = next(states_after(time.time()), None)
+    if after != want:
+        sys.exit("the first tick after the reply ran policy %s, not %s" % (after, want))
     print("policy_path set: the node now runs policy %s" % want)
 
 
