@@ -48,6 +48,19 @@ pub enum Input {
     Agenda(msg::AgendaEvent),
 }
 
+impl Input {
+    /// Its stream's index among faces, light, touch and agenda: where the
+    /// per-stream arrays keep it.
+    pub fn stream(&self) -> usize {
+        match self {
+            Input::Faces(_) => 0,
+            Input::Light(_) => 1,
+            Input::Touch(_) => 2,
+            Input::Agenda(_) => AGENDA,
+        }
+    }
+}
+
 /// Why a message was dropped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Rejection {
@@ -274,7 +287,7 @@ impl Inputs {
     fn check_and_keep(&mut self, now_ns: i64, input: &Input) -> Result<(), Rejection> {
         match input {
             Input::Faces(m) => {
-                self.check_stamp(0, now_ns, &m.header)?;
+                self.check_stamp(input.stream(), now_ns, &m.header)?;
                 let seen = m
                     .best_score()
                     .is_some_and(|s| s >= self.config.face_score_threshold);
@@ -288,7 +301,7 @@ impl Inputs {
                 if !m.illuminance.is_finite() || m.illuminance < 0.0 {
                     return Err(Rejection::BadValue);
                 }
-                self.check_stamp(1, now_ns, &m.header)?;
+                self.check_stamp(input.stream(), now_ns, &m.header)?;
                 let intensity = (100.0 * m.illuminance / self.config.lux_full_scale).min(100.0);
                 self.light = Some(Reading {
                     value: intensity,
@@ -299,7 +312,7 @@ impl Inputs {
                 if m.sensor > msg::Touch::SENSOR_RIGHT_SHOULDER {
                     return Err(Rejection::UnknownConstant);
                 }
-                self.check_stamp(2, now_ns, &m.header)?;
+                self.check_stamp(input.stream(), now_ns, &m.header)?;
                 self.touch_since_tick |= m.pressed;
             }
             Input::Agenda(m) => {
@@ -314,7 +327,7 @@ impl Inputs {
                 if self.agenda.len() >= self.config.agenda_queue_max {
                     return Err(Rejection::QueueFull);
                 }
-                self.check_stamp(AGENDA, now_ns, &m.header)?;
+                self.check_stamp(input.stream(), now_ns, &m.header)?;
                 self.agenda.push_back(queued);
             }
         }

@@ -547,7 +547,6 @@ fn release_freed_memory() {
 /// gap between two ticks that ran says how many were skipped.
 pub struct Ticker {
     interval: tokio::time::Interval,
-    period: Duration,
     last: Option<tokio::time::Instant>,
 }
 
@@ -563,13 +562,12 @@ impl Ticker {
         interval.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
         Ticker {
             interval,
-            period,
             last: None,
         }
     }
 
     pub fn period(&self) -> Duration {
-        self.period
+        self.interval.period()
     }
 
     /// Waits for the next slot; returns how many slots were skipped
@@ -577,7 +575,7 @@ impl Ticker {
     pub async fn tick(&mut self) -> u64 {
         let at = self.interval.tick().await;
         let skipped = self.last.map_or(0, |prev| {
-            let behind = (at - prev).as_secs_f64() / self.period.as_secs_f64();
+            let behind = (at - prev).as_secs_f64() / self.period().as_secs_f64();
             (behind.round() as u64).saturating_sub(1)
         });
         self.last = Some(at);
@@ -597,12 +595,7 @@ struct Gaps {
 
 impl Gaps {
     fn see(&mut self, input: &Input, info: &ros2_client::MessageInfo) {
-        let topic = match input {
-            Input::Faces(_) => 0,
-            Input::Light(_) => 1,
-            Input::Touch(_) => 2,
-            Input::Agenda(_) => 3,
-        };
+        let topic = input.stream();
         // A restarted writer has a new GID, so a new entry. Best-effort
         // samples can arrive reordered: a late one fills no gap (it was
         // counted as missed) and does not move the mark back.
