@@ -186,9 +186,7 @@ fn golden_decisions_of_the_shipped_policy_on_the_fixture() {
     assert_eq!(summary.policy_id, "2c9c51ae479f");
     let csv: String = std::iter::once("tick,action\n".to_string())
         .chain(actions.iter().enumerate().map(|(k, a)| {
-            let name = mini_decision::model::Action::from_index((*a).into())
-                .unwrap()
-                .name();
+            let name = mini_decision::decision::action_of_code(*a).unwrap().name();
             format!("{},{name}\n", k + 1)
         }))
         .collect();

@@ -87,14 +87,17 @@ fn the_first_tick_commands_and_later_ones_only_on_change() {
     let mut l = looped(prefers(Action::Talk));
     let t1 = l.tick(0);
     let c = t1.command.expect("first tick sends a command");
-    assert_eq!((c.action, c.action_name.as_str(), c.tick), (4, "talk", 1));
+    assert_eq!(
+        (c.action, c.action_name.as_str(), c.tick),
+        (action_code(Action::Talk), "talk", 1)
+    );
     assert_eq!(c.policy_id, "prefers-talk");
     assert_eq!(c.action_values.len(), 10);
     assert!(!c.fallback);
     assert!(l.tick(S / 2).command.is_none());
     l.set_policy(prefers(Action::Sleep));
     let t3 = l.tick(S);
-    assert_eq!(t3.command.unwrap().action, 0);
+    assert_eq!(t3.command.unwrap().action, action_code(Action::Sleep));
     assert_eq!(t3.state.tick, 3);
     assert_eq!(t3.state.action_name, "sleep");
 }
@@ -145,7 +148,7 @@ fn a_nan_an_error_or_an_overrun_falls_back_to_the_heuristic() {
             );
             assert!(out.state.fallback);
             assert_eq!(out.state.policy_id, HEURISTIC_ID);
-            assert_eq!(out.state.action as usize, heuristic.act(&obs).index());
+            assert_eq!(out.state.action, action_code(heuristic.act(&obs)));
             assert_eq!(out.state.policy_faults, k as u64 + 1);
         }
     }
@@ -159,17 +162,17 @@ fn a_forced_fallback_decides_one_tick_with_the_heuristic() {
     let mut heuristic = Heuristic::new(&m);
     // A policy that waits, where the heuristic (from the ideal state) would not.
     let mut l = looped(prefers(Action::Wait));
-    assert_eq!(l.tick(0).state.action, Action::Wait.index() as u8);
+    assert_eq!(l.tick(0).state.action, action_code(Action::Wait));
     l.force_fallback("the live node fell back at this tick");
     let out = l.tick(S / 2);
     let obs = m.observe(l.state(), &m.derive(l.state()));
     assert!(out.state.fallback);
-    assert_eq!(out.state.action as usize, heuristic.act(&obs).index());
+    assert_eq!(out.state.action, action_code(heuristic.act(&obs)));
     assert_eq!(out.state.policy_faults, 1);
     assert!(out.fault.unwrap().contains("live node fell back"));
     let next = l.tick(S);
     assert!(!next.state.fallback);
-    assert_eq!(next.state.action, Action::Wait.index() as u8);
+    assert_eq!(next.state.action, action_code(Action::Wait));
 }
 
 #[test]
@@ -309,6 +312,7 @@ fn a_touch_during_request_affect_is_the_affect() {
     assert!(
         !inputs
             .perceive(0, &state, Action::RequestAffect)
+            .0
             .action_succeeded
     );
     inputs
@@ -324,18 +328,75 @@ fn a_touch_during_request_affect_is_the_affect() {
     assert!(
         inputs
             .perceive(S, &state, Action::RequestAffect)
+            .0
             .action_succeeded
     );
     // Consumed by that tick.
     assert!(
         !inputs
             .perceive(2 * S, &state, Action::RequestAffect)
+            .0
             .action_succeeded
     );
     assert!(
         inputs
             .perceive(2 * S, &state, Action::Talk)
+            .0
             .action_succeeded
+    );
+}
+
+/// The behaviour layer must know which reminder to say: the command names
+/// the event it serves, and a second event served by the same action is a
+/// command of its own.
+#[test]
+fn a_command_carries_the_agenda_event_it_serves() {
+    let mut l = looped(prefers(Action::TellReminder));
+    let reminder = |id: &str, text: &str| {
+        Input::Agenda(msg::AgendaEvent {
+            kind: msg::AgendaEvent::KIND_REMINDER,
+            priority: msg::AgendaEvent::PRIORITY_HIGH,
+            id: id.into(),
+            text: text.into(),
+            ..Default::default()
+        })
+    };
+    l.inputs
+        .receive(0, &reminder("r1", "take your pills"))
+        .unwrap();
+    l.inputs.receive(0, &reminder("r2", "call Ana")).unwrap();
+    let served = |c: Option<msg::ActionCommand>| {
+        let c = c.expect("a command");
+        assert_eq!(c.action, msg::ActionCommand::ACTION_TELL_REMINDER);
+        (c.agenda_id, c.agenda_kind, c.agenda_priority, c.agenda_text)
+    };
+    let none = (String::new(), 0, 0, String::new());
+    // Nothing pending yet: a reminder with nothing to tell.
+    assert_eq!(served(l.tick(0).command), none);
+    let r1 = ("r1".to_string(), 2, 3, "take your pills".to_string());
+    assert_eq!(served(l.tick(S / 2).command), r1);
+    // Told: nothing pending for one tick, then the next reminder.
+    assert_eq!(served(l.tick(S).command), none);
+    let out = l.tick(3 * S / 2);
+    assert_eq!(served(out.command), ("r2".into(), 2, 3, "call Ana".into()));
+    // A restart keeps the pending event as received.
+    let saved = l.snapshot("hash");
+    assert_eq!(saved.agenda.as_ref().unwrap().text, "call Ana");
+    let mut again = looped(prefers(Action::TellReminder));
+    again.restore(&saved);
+    assert_eq!(again.snapshot("hash").agenda, saved.agenda);
+}
+
+/// A command in a zeroed message is no command.
+#[test]
+fn a_zeroed_command_is_no_action() {
+    let c = msg::ActionCommand::default();
+    assert_eq!(c.action, msg::ActionCommand::ACTION_NONE);
+    assert_eq!(action_of_code(c.action), None);
+    let none = msg::ActionCommand::none(msg::Header::default(), 7, "p");
+    assert_eq!(
+        (none.action, none.action_name.as_str(), none.tick),
+        (0, "none", 7)
     );
 }
 
@@ -363,7 +424,7 @@ fn a_shadow_policy_is_compared_and_never_acts() {
     for k in 0..4 {
         let out = l.tick(k * S / 2);
         assert_eq!(out.state.action_name, "talk");
-        assert_eq!(out.state.shadow_action, 0);
+        assert_eq!(out.state.shadow_action, action_code(Action::Sleep));
         assert_eq!(out.state.shadow_policy_id, "prefers-sleep");
     }
     assert_eq!(l.shadow_agreement(), Some(0.0));

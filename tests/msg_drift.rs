@@ -2,6 +2,7 @@
 //! definitions: same names, order, types and array shapes (serde's order is
 //! the CDR order), and the constants must match the model's enums.
 
+use mini_decision::decision::{action_code, action_of_code};
 use mini_decision::model::{Action, Process};
 use mini_decision::msg::schema::{self, Array, Base};
 use mini_decision::msg::*;
@@ -96,21 +97,27 @@ fn constants(full: &str) -> Vec<(String, i64)> {
 
 #[test]
 fn action_and_process_constants_follow_the_model() {
-    let actions: Vec<(String, i64)> = Action::ALL
-        .iter()
-        .map(|a| {
+    // 0 is no action; the model's actions follow from 1, in its order.
+    let actions: Vec<(String, i64)> = std::iter::once(("ACTION_NONE".to_string(), 0))
+        .chain(Action::ALL.iter().map(|a| {
             (
                 format!("ACTION_{}", a.name().to_uppercase()),
-                a.index() as i64,
+                a.index() as i64 + 1,
             )
-        })
+        }))
         .collect();
     assert_eq!(constants("mini_decision_msgs/msg/ActionCommand"), actions);
+    for a in Action::ALL {
+        assert_eq!(action_of_code(action_code(a)), Some(a));
+    }
     assert_eq!(
-        ActionCommand::ACTION_TELL_REMINDER as usize,
-        Action::TellReminder.index()
+        ActionCommand::ACTION_TELL_REMINDER,
+        action_code(Action::TellReminder)
     );
-    assert_eq!(ActionCommand::ACTION_SLEEP as usize, Action::Sleep.index());
+    assert_eq!(ActionCommand::ACTION_SLEEP, action_code(Action::Sleep));
+    assert_eq!(action_of_code(ActionCommand::ACTION_NONE), None);
+    assert_eq!(action_of_code(11), None);
+    assert_eq!(ActionCommand::default().action, ActionCommand::ACTION_NONE);
 
     let processes: Vec<(String, i64)> = Process::ALL
         .iter()

@@ -237,7 +237,7 @@ fn sensors_in_commands_and_states_out_and_a_late_joiner_gets_the_action() {
             .unwrap();
         assert_eq!(
             cmd.action_name,
-            mini_decision::model::Action::from_index(cmd.action.into())
+            mini_decision::decision::action_of_code(cmd.action)
                 .unwrap()
                 .name()
         );

@@ -6,7 +6,7 @@
 //! bag with the same policy reproduces them.
 
 use super::{BagError, BagWriter, InputTopics};
-use crate::decision::{DecisionLoop, Input, InputConfig, ValuePolicy};
+use crate::decision::{DecisionLoop, Input, InputConfig, ValuePolicy, action_of_code};
 use crate::model::{Action, AgendaKind, Model};
 use crate::msg;
 use crate::world::{SimConfig, SimWorld, World, sim::Init};
@@ -95,7 +95,7 @@ pub fn synth<W: Write + Seek>(
         let t = EPOCH_NS + k as i64 * TICK_NS;
         let out = brain.tick(t);
         s.decisions.push(out.state.action);
-        let action = Action::from_index(out.state.action.into()).unwrap_or(Action::Wait);
+        let action = action_of_code(out.state.action).unwrap_or(Action::Wait);
         // What the world does while the robot performs the action, recorded
         // as the drivers publish it during the next half second.
         let seen = world.perceive(model, brain.state(), action);

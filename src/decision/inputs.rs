@@ -154,11 +154,14 @@ fn no_run(r: &[u32; 4]) -> bool {
 }
 
 /// An agenda event waiting to be offered to the model.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct QueuedEvent {
     pub kind: u8,
     pub priority: u8,
     pub id: String,
+    /// As received (absent from state files written before it was kept).
+    #[serde(default)]
+    pub text: String,
 }
 
 impl QueuedEvent {
@@ -320,6 +323,7 @@ impl Inputs {
                     kind: m.kind,
                     priority: m.priority,
                     id: m.id.clone(),
+                    text: m.text.clone(),
                 };
                 if queued.event().is_none() {
                     return Err(Rejection::UnknownConstant);
@@ -351,8 +355,14 @@ impl Inputs {
 
     /// What happened during the step that ends at `now_ns`, in which the
     /// robot performed `action` from `state`; consumes the touches and the
-    /// agenda event it offers.
-    pub fn perceive(&mut self, now_ns: i64, state: &State, action: Action) -> Perception {
+    /// agenda event it offers (returned as received, beside the model's
+    /// perception).
+    pub fn perceive(
+        &mut self,
+        now_ns: i64,
+        state: &State,
+        action: Action,
+    ) -> (Perception, Option<QueuedEvent>) {
         let fresh_face = self
             .face
             .is_some_and(|r| r.value && now_ns - r.received_ns <= self.config.face_timeout_ns);
@@ -362,20 +372,21 @@ impl Inputs {
             Action::CallUser => face_seen,
             _ => true,
         };
-        let agenda_arrival = if state.agenda.is_none() {
-            // Events the model cannot represent were refused on arrival.
-            self.agenda.pop_front().and_then(|q| q.event())
+        // Events the model cannot represent were refused on arrival.
+        let offered = if state.agenda.is_none() {
+            self.agenda.pop_front()
         } else {
             None
         };
         self.face_since_tick = false;
         self.touch_since_tick = false;
-        Perception {
+        let seen = Perception {
             face_seen,
             light: self.light.map_or(f64::NAN, |r| r.value),
             action_succeeded,
-            agenda_arrival,
-        }
+            agenda_arrival: offered.as_ref().and_then(QueuedEvent::event),
+        };
+        (seen, offered)
     }
 
     /// Agenda events still waiting.

@@ -40,6 +40,16 @@ impl ValuePolicy for OnnxPolicy {
     }
 }
 
+/// The `ActionCommand` constant of an action.
+pub fn action_code(a: Action) -> u8 {
+    msg::ActionCommand::code(a.index())
+}
+
+/// The action of an `ActionCommand` constant (none for `ACTION_NONE`).
+pub fn action_of_code(code: u8) -> Option<Action> {
+    msg::ActionCommand::index(code).and_then(Action::from_index)
+}
+
 /// The id under which the heuristic fallback decides.
 pub const HEURISTIC_ID: &str = "heuristic";
 
@@ -90,8 +100,11 @@ pub struct DecisionLoop {
     forced_fallback: Option<String>,
     /// The action performed since the last tick.
     action: Option<Action>,
-    /// The last command sent.
-    commanded: Option<Action>,
+    /// The model's pending agenda event as it was received (`state.agenda`
+    /// holds only its kind and priority).
+    pending: Option<QueuedEvent>,
+    /// The last command sent: its action and the agenda event it served.
+    commanded: Option<(Action, Option<String>)>,
     tick: u64,
     pub counters: Counters,
     social_earned: f64,
@@ -119,6 +132,7 @@ impl DecisionLoop {
             deadline,
             forced_fallback: None,
             action: None,
+            pending: None,
             commanded: None,
             tick: 0,
             counters: Counters::default(),
@@ -184,10 +198,15 @@ impl DecisionLoop {
         let mut social_reward = 0.0;
         let mut deficit_limit = None;
         if let Some(performed) = self.action {
-            let seen = self.inputs.perceive(now_ns, &self.state, performed);
+            let (seen, offered) = self.inputs.perceive(now_ns, &self.state, performed);
             let t = self
                 .model
                 .step(&mut self.state, &mut self.derived, performed, &seen);
+            if self.state.agenda.is_none() {
+                self.pending = None;
+            } else if offered.is_some() {
+                self.pending = offered;
+            }
             social_reward = t.social_reward;
             self.social_earned += t.social_reward;
             self.social_available += t.social_available;
@@ -228,16 +247,27 @@ impl DecisionLoop {
             self.policy.id().to_string()
         };
         let header = msg::Header::at(now_ns, "");
-        let command = (self.commanded != Some(action)).then(|| {
-            self.commanded = Some(action);
+        let serves = |e: &QueuedEvent| {
+            e.event()
+                .is_some_and(|e| self.model.clears(action) == Some(e.kind))
+        };
+        let served = self.pending.as_ref().filter(|e| serves(e));
+        let key = (action, served.map(|e| e.id.clone()));
+        let command = (self.commanded.as_ref() != Some(&key)).then(|| {
+            self.commanded = Some(key);
+            let e = served.cloned().unwrap_or_default();
             msg::ActionCommand {
                 header: header.clone(),
-                action: action.index() as u8,
+                action: action_code(action),
                 action_name: action.name().to_string(),
                 tick: self.tick,
                 action_values: values.map(|v| v.to_vec()).unwrap_or_default(),
                 policy_id: policy_id.clone(),
                 fallback,
+                agenda_id: e.id,
+                agenda_kind: e.kind,
+                agenda_priority: e.priority,
+                agenda_text: e.text,
             }
         });
         let stale = self.inputs.staleness(now_ns);
@@ -260,7 +290,7 @@ impl DecisionLoop {
             physiological_wellbeing: self.derived.phys_wb,
             social_reward,
             social_wellbeing: social_wellbeing(self.social_earned, self.social_available),
-            action: action.index() as u8,
+            action: action_code(action),
             action_name: action.name().to_string(),
             policy_id,
             fallback,
@@ -271,7 +301,7 @@ impl DecisionLoop {
                 .unwrap_or_default(),
             shadow_action: shadow_action
                 .flatten()
-                .map_or(Action::Wait.index() as u8, |a| a.index() as u8),
+                .map_or(msg::ActionCommand::ACTION_NONE, action_code),
             shadow_agreement: self.shadow_agreement().unwrap_or(0.0),
             face_stale: stale.face,
             light_stale: stale.light,
@@ -335,10 +365,13 @@ impl DecisionLoop {
             values: self.state.values,
             light: self.state.light,
             user: self.state.user,
-            agenda: self.state.agenda.map(|e| QueuedEvent {
-                kind: e.kind as u8,
-                priority: e.priority as u8,
-                id: String::new(),
+            agenda: self.state.agenda.map(|e| {
+                self.pending.clone().unwrap_or(QueuedEvent {
+                    kind: e.kind as u8,
+                    priority: e.priority as u8,
+                    id: String::new(),
+                    text: String::new(),
+                })
             }),
             queue: self.inputs.queued().iter().cloned().collect(),
             social_earned: self.social_earned,
@@ -358,6 +391,7 @@ impl DecisionLoop {
             user: saved.user,
             agenda: saved.agenda.as_ref().and_then(QueuedEvent::event),
         };
+        self.pending = saved.agenda.clone().filter(|e| e.event().is_some());
         self.derived = self.model.derive(&self.state);
         self.inputs.restore_queue(saved.queue.clone());
         self.social_earned = saved.social_earned;

@@ -222,19 +222,51 @@ pub struct ActionCommand {
     pub action_values: Vec<f32>,
     pub policy_id: String,
     pub fallback: bool,
+    pub agenda_id: String,
+    pub agenda_kind: u8,
+    pub agenda_priority: u8,
+    pub agenda_text: String,
 }
 
 impl ActionCommand {
-    pub const ACTION_SLEEP: u8 = 0;
-    pub const ACTION_WAIT: u8 = 1;
-    pub const ACTION_PLAY_WITH_USER: u8 = 2;
-    pub const ACTION_PLAY_ALONE: u8 = 3;
-    pub const ACTION_TALK: u8 = 4;
-    pub const ACTION_MEDITATE: u8 = 5;
-    pub const ACTION_REQUEST_AFFECT: u8 = 6;
-    pub const ACTION_CALL_USER: u8 = 7;
-    pub const ACTION_PLANNED_ACTIVITY: u8 = 8;
-    pub const ACTION_TELL_REMINDER: u8 = 9;
+    pub const ACTION_NONE: u8 = 0;
+    pub const ACTION_SLEEP: u8 = 1;
+    pub const ACTION_WAIT: u8 = 2;
+    pub const ACTION_PLAY_WITH_USER: u8 = 3;
+    pub const ACTION_PLAY_ALONE: u8 = 4;
+    pub const ACTION_TALK: u8 = 5;
+    pub const ACTION_MEDITATE: u8 = 6;
+    pub const ACTION_REQUEST_AFFECT: u8 = 7;
+    pub const ACTION_CALL_USER: u8 = 8;
+    pub const ACTION_PLANNED_ACTIVITY: u8 = 9;
+    pub const ACTION_TELL_REMINDER: u8 = 10;
+
+    /// The `ACTION_` constant of the model's action number `index` (the
+    /// policy's output index, from 0).
+    pub const fn code(index: usize) -> u8 {
+        index as u8 + 1
+    }
+
+    /// The model's action number of an `ACTION_` constant: none for
+    /// `ACTION_NONE` or an unknown value.
+    pub fn index(code: u8) -> Option<usize> {
+        (Self::ACTION_SLEEP..=Self::ACTION_TELL_REMINDER)
+            .contains(&code)
+            .then(|| usize::from(code - 1))
+    }
+
+    /// "Stop commanding": no action, with the tick and policy
+    /// that were deciding.
+    pub fn none(header: Header, tick: u64, policy_id: &str) -> ActionCommand {
+        ActionCommand {
+            header,
+            action: Self::ACTION_NONE,
+            action_name: "none".into(),
+            tick,
+            policy_id: policy_id.into(),
+            ..ActionCommand::default()
+        }
+    }
 }
 
 /// `mini_decision_msgs/msg/DecisionState`.

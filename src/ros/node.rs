@@ -78,8 +78,9 @@ fn subscribe_inputs(
     Ok((
         subscribe(node, &name(&t.faces)?, msg::FACES_TYPE, sensor_qos())?,
         subscribe(node, &name(&t.light)?, msg::LIGHT_TYPE, sensor_qos())?,
-        subscribe(node, &name(&t.touch)?, msg::TOUCH_TYPE, sensor_qos())?,
-        // Agenda events must not be lost: reliable, with a queue.
+        // A press is an event, not a reading: touch and agenda events must
+        // not be lost (reliable, with a queue).
+        subscribe(node, &name(&t.touch)?, msg::TOUCH_TYPE, reliable_qos(32))?,
         subscribe(node, &name(&t.agenda)?, msg::AGENDA_TYPE, reliable_qos(32))?,
     ))
 }

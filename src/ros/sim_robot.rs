@@ -8,6 +8,7 @@ use super::args::RosArgs;
 use super::dds::{self, DiscoveryRange, advertise, reliable_qos, sensor_qos, subscribe};
 use super::params::NodeConfig;
 use crate::clock::wall_ns;
+use crate::decision::action_of_code;
 use crate::model::{Action, AgendaKind, Model, State};
 use crate::msg::{self, AGENDA_TYPE, FACES_TYPE, LIGHT_TYPE, STATE_TYPE, TOUCH_TYPE};
 use crate::world::{SimConfig, SimWorld, World};
@@ -81,7 +82,7 @@ pub async fn run(
         advertise::<msg::Detection2DArray>(&mut node, &name(&t.faces)?, FACES_TYPE, sensor_qos())?;
     let light =
         advertise::<msg::Illuminance>(&mut node, &name(&t.light)?, LIGHT_TYPE, sensor_qos())?;
-    let touch = advertise::<msg::Touch>(&mut node, &name(&t.touch)?, TOUCH_TYPE, sensor_qos())?;
+    let touch = advertise::<msg::Touch>(&mut node, &name(&t.touch)?, TOUCH_TYPE, reliable_qos(32))?;
     let agenda =
         advertise::<msg::AgendaEvent>(&mut node, &name(&t.agenda)?, AGENDA_TYPE, reliable_qos(32))?;
     let states =
@@ -109,7 +110,7 @@ pub async fn run(
             },
         };
         n += 1;
-        let action = Action::from_index(s.action.into()).unwrap_or(Action::Wait);
+        let action = action_of_code(s.action).unwrap_or(Action::Wait);
         let seen = world.perceive(&model, &state_of(&s), action);
         let now = wall_ns();
         let detections = if seen.face_seen {

@@ -130,6 +130,10 @@ class ActionCommand(IdlStruct, typename="mini_decision_msgs::msg::dds_::ActionCo
     action_values: t.sequence[t.float32]
     policy_id: str
     fallback: bool
+    agenda_id: str
+    agenda_kind: t.uint8
+    agenda_priority: t.uint8
+    agenda_text: str
 
 
 @dataclass
@@ -200,7 +204,8 @@ class SetParametersResponse(IdlStruct, typename="rcl_interfaces::srv::dds_::SetP
 
 PARAMETER_STRING = 4
 
-ACTIONS = ["sleep", "wait", "play_with_user", "play_alone", "talk", "meditate",
+# ActionCommand's ACTION_ constants: 0 is no action.
+ACTIONS = ["none", "sleep", "wait", "play_with_user", "play_alone", "talk", "meditate",
            "request_affect", "call_user", "planned_activity", "tell_reminder"]
 
 

@@ -35,12 +35,13 @@ def main(msg_dir):
             constants += 1
         cls.__import_type_support__()
         assert cls._TYPE_SUPPORT is not None, f"{cls.__name__} has no type support"
-    assert ActionCommand.ACTION_SLEEP == 0 and ActionCommand.ACTION_TELL_REMINDER == 9
+    assert ActionCommand().action == ActionCommand.ACTION_NONE == 0
+    assert ActionCommand.ACTION_SLEEP == 1 and ActionCommand.ACTION_TELL_REMINDER == 10
     cmd = ActionCommand(action=ActionCommand.ACTION_TALK, action_name="talk", tick=42)
     cmd.action_values = [1.5] * 10
     cmd.header.frame_id = "mini"
     assert cmd == ActionCommand(
-        header=cmd.header, action=4, action_name="talk", tick=42, action_values=[1.5] * 10
+        header=cmd.header, action=5, action_name="talk", tick=42, action_values=[1.5] * 10
     )
     try:
         cmd.action = 300

@@ -20,13 +20,16 @@
 int main(void) {
   mini_decision_msgs__msg__ActionCommand * cmd = mini_decision_msgs__msg__ActionCommand__create();
   check(cmd);
+  check(cmd->action == mini_decision_msgs__msg__ActionCommand__ACTION_NONE);
   cmd->action = mini_decision_msgs__msg__ActionCommand__ACTION_TELL_REMINDER;
   check(rosidl_runtime_c__String__assign(&cmd->action_name, "tell reminder"));
   check(rosidl_runtime_c__float__Sequence__init(&cmd->action_values, 10));
   mini_decision_msgs__msg__ActionCommand * copy = mini_decision_msgs__msg__ActionCommand__create();
   check(mini_decision_msgs__msg__ActionCommand__copy(cmd, copy));
   check(mini_decision_msgs__msg__ActionCommand__are_equal(cmd, copy));
-  check(copy->action == 9 && copy->action_values.size == 10);
+  check(copy->action == 10 && copy->action_values.size == 10);
+  check(rosidl_runtime_c__String__assign(&cmd->agenda_text, "take your pills"));
+  check(!mini_decision_msgs__msg__ActionCommand__are_equal(cmd, copy));
   mini_decision_msgs__msg__ActionCommand__destroy(copy);
   mini_decision_msgs__msg__ActionCommand__destroy(cmd);
   mini_decision_msgs__msg__DecisionState * st = mini_decision_msgs__msg__DecisionState__create();

@@ -10,8 +10,9 @@
 
 using namespace mini_decision_msgs::msg;
 
-static_assert(ActionCommand::ACTION_SLEEP == 0, "action ids follow Table 4 (docs/spec.md)");
-static_assert(ActionCommand::ACTION_TELL_REMINDER == 9, "action ids follow Table 4 (docs/spec.md)");
+static_assert(ActionCommand::ACTION_NONE == 0, "a zeroed command is no action");
+static_assert(ActionCommand::ACTION_SLEEP == 1, "action ids follow Table 4 from 1 (docs/spec.md)");
+static_assert(ActionCommand::ACTION_TELL_REMINDER == 10, "action ids follow Table 4 from 1");
 static_assert(AgendaEvent::KIND_REMINDER == 2 && AgendaEvent::PRIORITY_HIGH == 3, "agenda");
 static_assert(Touch::SENSOR_BELLY == 0, "sensors");
 
@@ -21,10 +22,12 @@ int main() {
   cmd.action = ActionCommand::ACTION_TALK;
   cmd.action_name = "talk";
   cmd.action_values.assign(10, 1.5f);
+  cmd.agenda_text = "take your pills";
   DecisionState state;
   state.tick = 42;
   std::string yaml = to_yaml(cmd) + to_yaml(state);
-  if (yaml.find("action_name: \"talk\"") == std::string::npos || state.tick != 42) {
+  if (yaml.find("action_name: \"talk\"") == std::string::npos ||
+      yaml.find("agenda_text: \"take your pills\"") == std::string::npos || state.tick != 42) {
     std::fprintf(stderr, "C++: unexpected YAML:\n%s\n", yaml.c_str());
     return 1;
   }
