@@ -36,6 +36,11 @@ mini_decision:
     save_every_ticks: 20
     # Period of /diagnostics (live).
     diagnostics_period_s: 1.0
+    # A policy swapped in live is on probation this long (live; 0: none):
+    # if more than policy_max_fallback_rate of its ticks fall back to the
+    # heuristic (over at least 20 ticks), the previous policy is put back.
+    policy_probation_s: 120.0
+    policy_max_fallback_rate: 0.2
     # Topic names before remapping (-r from:=to also works).
     topics:
       faces: /mini/faces

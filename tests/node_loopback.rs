@@ -1176,3 +1176,137 @@ fn dds_faults_show_on_diagnostics_and_the_node_keeps_deciding() {
     assert!(summary.inputs_rejected >= 10);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Never a crash loop: a policy file that fails at start is refused loudly
+/// (ERROR on /rosout and /diagnostics) and the embedded policy decides; a
+/// live swap whose policy keeps falling back is rolled back by itself.
+#[test]
+fn a_bad_policy_at_start_is_refused_loudly_and_a_faulting_swap_rolls_back() {
+    let dir = temp_dir("rollback");
+    let models = dir.join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    std::fs::copy(root.join("ddqn.onnx"), models.join("ddqn.onnx")).unwrap();
+    std::fs::write(models.join("corrupt.onnx"), b"not a protobuf").unwrap();
+    let embedded = OnnxPolicy::shipped().unwrap().id().to_string();
+    let ddqn = OnnxPolicy::load(&models.join("ddqn.onnx"))
+        .unwrap()
+        .id()
+        .to_string();
+    let mut cfg = config(&dir);
+    cfg.policy_path = "corrupt.onnx".into();
+    cfg.diagnostics_period_s = 0.1;
+    cfg.tick_period_s = 0.05;
+    let summary = beside_node(options(cfg, 171, None), |mut t| async move {
+        let diagnostics = reader::<msg::DiagnosticArray>(&mut t, "/diagnostics", DIAGNOSTICS_TYPE);
+        let setter = param_client(&mut t, "/mini_decision", "set_parameters", "SetParameters");
+        let getter = param_client(&mut t, "/mini_decision", "get_parameters", "GetParameters");
+        let rosout = subscribe::<ros2_client::log::Log>(
+            &mut t,
+            &name("/rosout"),
+            ("rcl_interfaces", "Log"),
+            QosProfile::subscription_default()
+                .reliability_reliable(WhenFull::DEFAULT)
+                .durability(Durability::TransientLocal)
+                .history(History::KeepLast { depth: 100 }),
+        )
+        .unwrap();
+        let spinner = t.spinner().unwrap();
+        tokio::spawn(spinner.spin());
+        let mut diagnostics = std::pin::pin!(diagnostics.async_stream());
+        // The first /diagnostics status published after `since`.
+        let mut status = async |since: i64| {
+            timeout(Duration::from_secs(10), async {
+                loop {
+                    let (d, _) = diagnostics.next().await.unwrap().unwrap();
+                    if d.header.stamp.as_nanos() > since {
+                        return d.status[0].clone();
+                    }
+                }
+            })
+            .await
+            .expect("/diagnostics keeps coming")
+        };
+        let value = |s: &msg::DiagnosticStatus, k: &str| {
+            s.values
+                .iter()
+                .find(|kv| kv.key == k)
+                .unwrap()
+                .value
+                .clone()
+        };
+        let logged = async |needle: &str| {
+            timeout(Duration::from_secs(10), async {
+                loop {
+                    let (log, _) = rosout.async_take().await.unwrap();
+                    if log.msg.contains(needle) {
+                        return log;
+                    }
+                }
+            })
+            .await
+            .unwrap_or_else(|_| panic!("/rosout never said {needle:?}"))
+        };
+
+        // Started, on the embedded policy, with the refusal as an error.
+        let s = status(0).await;
+        assert_eq!(s.level, msg::DiagnosticStatus::ERROR, "{}", s.message);
+        assert!(
+            s.message.contains("corrupt.onnx refused at start"),
+            "{}",
+            s.message
+        );
+        assert_eq!(value(&s, "active_policy"), embedded);
+        let log = logged("corrupt.onnx refused at start").await;
+        assert_eq!(log.level, ros2_client::log::Log::ERROR);
+        assert_eq!(
+            get_param(&t, &getter, "policy_path").await,
+            ParameterValue::String(String::new()),
+            "the parameter names what decides"
+        );
+
+        // A valid file clears the error.
+        let (ok, reason) = set_param(&t, &setter, "policy_path", "ddqn.onnx").await;
+        assert!(ok, "{reason}");
+        let s = status(wall_ns()).await;
+        assert!(s.level < msg::DiagnosticStatus::ERROR, "{}", s.message);
+        assert_eq!(value(&s, "active_policy"), ddqn);
+
+        // On probation, ddqn now overruns every tick: it is rolled back to
+        // the embedded policy, which the parameter names again.
+        let (ok, reason) = set_value(
+            &t,
+            &setter,
+            "inference_deadline_ms",
+            ParameterValue::Double(1e-4),
+        )
+        .await;
+        assert!(ok, "{reason}");
+        let log = logged("rolled back").await;
+        assert_eq!(log.level, ros2_client::log::Log::ERROR);
+        assert!(
+            log.msg
+                .contains(&format!("policy {ddqn} rolled back to {embedded}")),
+            "{}",
+            log.msg
+        );
+        let s = status(wall_ns()).await;
+        assert_eq!(s.level, msg::DiagnosticStatus::ERROR);
+        assert!(s.message.contains("rolled back"), "{}", s.message);
+        assert_eq!(value(&s, "active_policy"), embedded);
+        assert_eq!(
+            get_param(&t, &getter, "policy_path").await,
+            ParameterValue::String(String::new())
+        );
+        let (ok, reason) = set_value(
+            &t,
+            &setter,
+            "inference_deadline_ms",
+            ParameterValue::Double(1000.0),
+        )
+        .await;
+        assert!(ok, "{reason}");
+    });
+    assert!(summary.ticks > 20, "it decided throughout: {summary:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -60,16 +60,21 @@ impl Gaps {
     }
 }
 
-/// The diagnostics message after `tick`.
+/// The diagnostics message after `tick`; `alarm` is a policy problem the
+/// node works around (a file refused at start, a rollback): an error until
+/// a valid policy is swapped in.
 pub fn diagnostics(
     node_name: &str,
     lp: &DecisionLoop,
     lat: &Latencies,
     gaps: &Gaps,
     tick: &TickOutput,
+    alarm: Option<&str>,
 ) -> msg::DiagnosticArray {
     let s = &tick.state;
-    let level = if s.face_stale || s.light_stale || tick.fault.is_some() {
+    let level = if alarm.is_some() {
+        msg::DiagnosticStatus::ERROR
+    } else if s.face_stale || s.light_stale || tick.fault.is_some() {
         msg::DiagnosticStatus::WARN
     } else {
         msg::DiagnosticStatus::OK
@@ -79,7 +84,7 @@ pub fn diagnostics(
         value: v,
     };
     let r = &lp.inputs.rejected;
-    let message = match (s.face_stale, s.light_stale, tick.fault.is_some()) {
+    let mut message = match (s.face_stale, s.light_stale, tick.fault.is_some()) {
         (false, false, false) => "deciding".to_string(),
         (face, light, fault) => format!(
             "deciding;{}{}{}",
@@ -88,6 +93,9 @@ pub fn diagnostics(
             if fault { " policy fault this tick" } else { "" }
         ),
     };
+    if let Some(a) = alarm {
+        message = format!("{message}; {a}");
+    }
     msg::DiagnosticArray {
         header: s.header.clone(),
         status: vec![msg::DiagnosticStatus {

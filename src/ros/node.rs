@@ -122,7 +122,7 @@ pub async fn run(
         .clone()
         .unwrap_or_else(|| NODE_NAME.into());
     let namespace = opts.ros.namespace.clone().unwrap_or_else(|| "/".into());
-    let cfg = opts.config.clone();
+    let mut cfg = opts.config.clone();
     let model_config = if cfg.model_config.is_empty() {
         ModelConfig::default()
     } else {
@@ -130,20 +130,48 @@ pub async fn run(
     };
     let model_hash = model_config.sha256();
     let model = Model::new(model_config);
-    let policy = load_policy(&cfg, &cfg.policy_path)?;
+    // A policy file that fails at start is refused loudly, and the node
+    // decides with the embedded policy: a restart would fail the same way,
+    // and a robot without decisions is worse than one on the shipped policy.
+    let mut alarm = None;
+    let policy = match load_policy(&cfg, &cfg.policy_path) {
+        Ok(p) => p,
+        Err(e) if !cfg.policy_path.is_empty() => {
+            alarm = Some(format!(
+                "policy_path {} refused at start: {e:#}; deciding with the embedded policy \
+                 until a valid policy_path is set",
+                cfg.policy_path
+            ));
+            cfg.policy_path.clear();
+            load_policy(&cfg, "")?
+        }
+        Err(e) => return Err(e),
+    };
     if let Some(w) = policy.model_mismatch(&model) {
         tracing::warn!("{w}");
     }
+    let mut shadow_refused = None;
     let shadow = if cfg.shadow_policy_path.is_empty() {
         None
     } else {
-        Some(load_policy(&cfg, &cfg.shadow_policy_path)?)
+        match load_policy(&cfg, &cfg.shadow_policy_path) {
+            Ok(p) => Some(p),
+            Err(e) => {
+                shadow_refused = Some(format!(
+                    "shadow_policy_path {} refused at start: {e:#}; running without a shadow",
+                    cfg.shadow_policy_path
+                ));
+                cfg.shadow_policy_path.clear();
+                None
+            }
+        }
     };
 
     let shared = Arc::new(Mutex::new(cfg.clone()));
     let (tx, mut changes) = mpsc::unbounded_channel::<Change>();
     let running = Arc::new(AtomicBool::new(false));
-    let options = param_services::declare(&shared, tx, &running);
+    let restoring = Arc::new(AtomicBool::new(false));
+    let options = param_services::declare(&shared, tx, &running, &restoring);
 
     let context = dds::context(opts.domain_id, opts.discovery)?;
     let mut node = context
@@ -202,6 +230,10 @@ pub async fn run(
         ),
     );
 
+    for refused in alarm.iter().chain(&shadow_refused) {
+        say(LogLevel::Error, refused);
+    }
+
     let recorder = match &opts.record {
         Some(rc) => Some(
             Recorder::new(rc.clone(), cfg.topics.clone(), &lp.snapshot(&model_hash))
@@ -221,6 +253,10 @@ pub async fn run(
             save_every: cfg.save_every_ticks as u64,
         },
         lp,
+        node: &node,
+        restoring,
+        alarm,
+        probation: None,
         recorder,
         topics: cfg.topics.clone(),
         out,
@@ -269,6 +305,14 @@ pub async fn run(
 /// parameter change touches.
 struct Running<'a> {
     lp: DecisionLoop,
+    node: &'a ros2_client::Node,
+    /// Set while the loop puts `policy_path` back after a rollback.
+    restoring: Arc<AtomicBool>,
+    /// A policy problem that /diagnostics reports as an error until a valid
+    /// policy is swapped in.
+    alarm: Option<String>,
+    /// The policy swapped in last, while on probation.
+    probation: Option<Probation>,
     live: Live,
     recorder: Option<Recorder>,
     topics: Topics,
@@ -295,6 +339,7 @@ impl Running<'_> {
         let tick_ns = wall_ns();
         let tick = self.lp.tick(tick_ns);
         self.latencies.record(started.elapsed());
+        self.judge_probation(tick.state.fallback);
         publish(&self.out, &tick, &mut self.summary);
         if let Some(rec) = self.recorder.as_mut() {
             let topics = &self.topics;
@@ -332,7 +377,14 @@ impl Running<'_> {
         if self.last_diag.elapsed() >= self.live.diag_every {
             self.last_diag = Instant::now();
             super::memory::release_freed();
-            let d = diagnostics(self.node_name, &self.lp, &self.latencies, &self.gaps, &tick);
+            let d = diagnostics(
+                self.node_name,
+                &self.lp,
+                &self.latencies,
+                &self.gaps,
+                &tick,
+                self.alarm.as_deref(),
+            );
             if let Err(e) = self.out.diagnostics.publish(d) {
                 tracing::warn!("diagnostics not published: {e:?}");
             }
@@ -373,13 +425,26 @@ impl Running<'_> {
     fn apply(&mut self, change: Change) {
         let (lp, live, say) = (&mut self.lp, &mut self.live, self.say);
         match change {
-            Change::Policy(p) => {
-                let (new_id, old) = (p.id().to_string(), lp.set_policy(p));
+            Change::Policy {
+                policy,
+                previous_path,
+            } => {
+                let (new_id, old) = (policy.id().to_string(), lp.set_policy(policy));
                 say(
                     LogLevel::Info,
                     &format!("policy swapped: {} -> {new_id}", old.id()),
                 );
-                drop(old);
+                self.alarm = None;
+                let cfg = self.shared.lock().expect("config lock").clone();
+                let ticks = (cfg.policy_probation_s / cfg.tick_period_s).ceil() as u64;
+                self.probation = (ticks > 0).then(|| Probation {
+                    previous: old,
+                    previous_path,
+                    ticks_left: ticks,
+                    ticks: 0,
+                    fallbacks: 0,
+                    max_rate: cfg.policy_max_fallback_rate,
+                });
                 super::memory::release_freed();
             }
             Change::Shadow(p) => {
@@ -407,6 +472,56 @@ impl Running<'_> {
         }
     }
 
+    /// Counts a tick of the policy on probation; puts the previous policy
+    /// back when too many of its ticks fell back.
+    fn judge_probation(&mut self, fallback: bool) {
+        let Some(p) = self.probation.as_mut() else {
+            return;
+        };
+        p.ticks += 1;
+        p.fallbacks += u64::from(fallback);
+        p.ticks_left = p.ticks_left.saturating_sub(1);
+        let faulting =
+            p.ticks >= Probation::MIN_TICKS && p.fallbacks as f64 > p.max_rate * p.ticks as f64;
+        if !faulting {
+            if p.ticks_left == 0 {
+                self.probation = None; // passed: the previous policy goes
+                super::memory::release_freed();
+            }
+            return;
+        }
+        let p = self.probation.take().expect("on probation");
+        let faulty = self.lp.set_policy(p.previous);
+        let why = format!(
+            "policy {} rolled back to {} ({}): {} of its first {} ticks fell back to the \
+             heuristic, more than policy_max_fallback_rate {}",
+            faulty.id(),
+            self.lp.policy_id(),
+            if p.previous_path.is_empty() {
+                "the embedded policy"
+            } else {
+                &p.previous_path
+            },
+            p.fallbacks,
+            p.ticks,
+            p.max_rate
+        );
+        // The parameter names the policy that decides again.
+        self.restoring.store(true, Ordering::SeqCst);
+        let put_back = self.node.set_parameter(
+            "policy_path",
+            ros2_client::ParameterValue::String(p.previous_path.clone()),
+        );
+        self.restoring.store(false, Ordering::SeqCst);
+        if let Err(e) = put_back {
+            tracing::warn!("policy_path not put back to {}: {e}", p.previous_path);
+        }
+        (self.say)(LogLevel::Error, &why);
+        self.alarm = Some(why);
+        drop(faulty);
+        super::memory::release_freed();
+    }
+
     /// Saves the last tick's state and says what the run did.
     fn finish(self) -> RunSummary {
         if self.status_line {
@@ -427,6 +542,21 @@ impl Running<'_> {
             ..self.summary
         }
     }
+}
+
+/// A policy swapped in live, watched for its first ticks.
+struct Probation {
+    previous: Box<dyn ValuePolicy>,
+    previous_path: String,
+    ticks_left: u64,
+    ticks: u64,
+    fallbacks: u64,
+    max_rate: f64,
+}
+
+impl Probation {
+    /// Fewer ticks say too little about a rate.
+    const MIN_TICKS: u64 = 20;
 }
 
 /// What the live parameters set in the loop itself.

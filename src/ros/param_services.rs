@@ -16,7 +16,12 @@ const READ_ONLY: &[&str] = &["models_dir", "model_config", "state_file"];
 
 /// A change from the parameter services, applied by the loop between ticks.
 pub enum Change {
-    Policy(Box<OnnxPolicy>),
+    /// A new active policy, and the `policy_path` it replaces (for a
+    /// rollback).
+    Policy {
+        policy: Box<OnnxPolicy>,
+        previous_path: String,
+    },
     Shadow(Option<Box<OnnxPolicy>>),
     /// Any other live parameter: the loop re-reads the shared config.
     Config,
@@ -69,10 +74,13 @@ pub const MAX_POLICY_BYTES: u64 = 16 << 20;
 /// Node options that declare every parameter of `shared` and validate each
 /// set; accepted changes go to `changes`. Read-only parameters are refused
 /// only once `running` is set (declaration validates the initial values).
+/// While `restoring` is set, a `policy_path` set only records the value: the
+/// loop itself has put the previous policy back (a rollback).
 pub fn declare(
     shared: &Arc<Mutex<NodeConfig>>,
     changes: mpsc::UnboundedSender<Change>,
     running: &Arc<AtomicBool>,
+    restoring: &Arc<AtomicBool>,
 ) -> NodeOptions {
     let cfg = shared.lock().expect("config lock").clone();
     let mut options = NodeOptions::new().enable_rosout(true);
@@ -81,6 +89,7 @@ pub fn declare(
     }
     let (validate_cfg, set_cfg) = (shared.clone(), shared.clone());
     let (is_running, set_running) = (running.clone(), running.clone());
+    let restoring = restoring.clone();
     options
         .parameter_validator(Box::new(move |name, value| {
             let started = is_running.load(Ordering::SeqCst);
@@ -98,11 +107,18 @@ pub fn declare(
             }
             let mut cfg = set_cfg.lock().expect("config lock");
             let next = with_param(&cfg, name, value)?;
+            if name == "policy_path" && restoring.load(Ordering::SeqCst) {
+                *cfg = next;
+                return Ok(());
+            }
             // Load (and so validate) a policy here: a refusal keeps both the
             // parameter and the running policy as they were.
             let load = |path: &str| load_policy(&next, path).map_err(|e| format!("{e:#}"));
             let change = match name {
-                "policy_path" => Change::Policy(Box::new(load(&next.policy_path)?)),
+                "policy_path" => Change::Policy {
+                    policy: Box::new(load(&next.policy_path)?),
+                    previous_path: cfg.policy_path.clone(),
+                },
                 "shadow_policy_path" if next.shadow_policy_path.is_empty() => Change::Shadow(None),
                 "shadow_policy_path" => {
                     Change::Shadow(Some(Box::new(load(&next.shadow_policy_path)?)))

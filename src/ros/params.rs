@@ -37,6 +37,10 @@ pub struct NodeConfig {
     pub state_file: String,
     pub save_every_ticks: i64,
     pub diagnostics_period_s: f64,
+    /// A live swap is rolled back when more than `policy_max_fallback_rate`
+    /// of its first `policy_probation_s` of ticks fall back (0 s: never).
+    pub policy_probation_s: f64,
+    pub policy_max_fallback_rate: f64,
     pub topics: Topics,
 }
 
@@ -59,6 +63,8 @@ impl Default for NodeConfig {
             state_file: String::new(),
             save_every_ticks: 20,
             diagnostics_period_s: 1.0,
+            policy_probation_s: 120.0,
+            policy_max_fallback_rate: 0.2,
             topics: Topics::default(),
         }
     }
@@ -166,6 +172,18 @@ impl NodeConfig {
             return fail(
                 "agenda_queue_max",
                 format!("must be in 1..10000, got {}", self.agenda_queue_max),
+            );
+        }
+        if !(0.0..=1e6).contains(&self.policy_probation_s) {
+            return fail(
+                "policy_probation_s",
+                format!("must be in 0..1e6, got {}", self.policy_probation_s),
+            );
+        }
+        if !(0.0..=1.0).contains(&self.policy_max_fallback_rate) {
+            return fail(
+                "policy_max_fallback_rate",
+                format!("must be in 0..1, got {}", self.policy_max_fallback_rate),
             );
         }
         if self.save_every_ticks < 1 {
@@ -416,6 +434,9 @@ mod tests {
         refused("agenda_queue_max", 0.into());
         refused("tick_period_s", 1e-4.into());
         refused("tick_period_s", 1e7.into());
+        refused("policy_probation_s", (-1.0).into());
+        refused("policy_max_fallback_rate", 1.5.into());
+        assert!(base.with_param("policy_probation_s", 0.0.into()).is_ok());
         // At the default 0.5 s, every tick is fine; at 1 ms, one in 100.
         assert!(base.with_param("save_every_ticks", 1.into()).is_ok());
         assert!(base.with_param("tick_period_s", 0.001.into()).is_err());
