@@ -15,6 +15,9 @@ mini_decision:
     model_config: ""
     # Decision period (live).
     tick_period_s: 0.5
+    # Tick on /clock (rosgraph_msgs/Clock, ROS time) instead of the wall
+    # clock, as rclcpp nodes do; read at start.
+    use_sim_time: false
     # Slower inference falls back to the heuristic for that tick (live).
     inference_deadline_ms: 5.0
     # A face counts when a detection's best score reaches this (live).

@@ -389,6 +389,18 @@ impl Inputs {
         (seen, offered)
     }
 
+    /// The clock went back to `now_ns` (simulated time restarted): the
+    /// readings count as received now, so that they go stale after their
+    /// timeout instead of staying fresh until the clock catches up.
+    pub fn clock_went_back(&mut self, now_ns: i64) {
+        if let Some(r) = self.face.as_mut() {
+            r.received_ns = r.received_ns.min(now_ns);
+        }
+        if let Some(r) = self.light.as_mut() {
+            r.received_ns = r.received_ns.min(now_ns);
+        }
+    }
+
     /// Agenda events still waiting.
     pub fn queued(&self) -> &VecDeque<QueuedEvent> {
         &self.agenda

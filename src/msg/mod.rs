@@ -45,3 +45,4 @@ pub const AGENDA_TYPE: (&str, &str) = ("mini_decision_msgs", "AgendaEvent");
 pub const ACTION_TYPE: (&str, &str) = ("mini_decision_msgs", "ActionCommand");
 pub const STATE_TYPE: (&str, &str) = ("mini_decision_msgs", "DecisionState");
 pub const DIAGNOSTICS_TYPE: (&str, &str) = ("diagnostic_msgs", "DiagnosticArray");
+pub const CLOCK_TYPE: (&str, &str) = ("rosgraph_msgs", "Clock");

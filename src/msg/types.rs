@@ -29,6 +29,12 @@ impl Time {
     }
 }
 
+/// `rosgraph_msgs/msg/Clock`: simulated time, on `/clock`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Clock {
+    pub clock: Time,
+}
+
 /// `std_msgs/msg/Header`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Header {

@@ -13,7 +13,7 @@ use super::diagnostics::{Gaps, Latencies, diagnostics};
 use super::param_services::{self, Change, load_policy};
 use super::params::NodeConfig;
 use super::state_file::{restore, save};
-use super::ticker::Ticker;
+use super::ticker::{SimTick, SimTicker, Ticker};
 use crate::bag::recorder::{Recorder, RecorderConfig};
 use crate::clock::wall_ns;
 use crate::decision::{DecisionLoop, Input, TickOutput, ValuePolicy};
@@ -212,6 +212,19 @@ pub async fn run(
     let name = |n: &str| dds::ros_name(&opts.ros, &namespace, n);
     let (faces, light, touch, agenda) = subscribe_inputs(&mut node, &cfg.topics, &name)?;
     let out = Outputs::advertise(&mut node, &cfg.topics, &name)?;
+    // Simulated time: ticks follow /clock (rclcpp's clock QoS: best effort,
+    // the latest sample).
+    let clock = if cfg.use_sim_time {
+        let qos = dds::sensor_qos().history(ros2_client::qos::History::KeepLast { depth: 1 });
+        Some(subscribe::<msg::Clock>(
+            &mut node,
+            &name("/clock")?,
+            msg::CLOCK_TYPE,
+            qos,
+        )?)
+    } else {
+        None
+    };
 
     let mut lp = DecisionLoop::new(model, Box::new(policy), cfg.inputs(), Some(cfg.deadline()));
     lp.set_shadow(shadow.map(|s| Box::new(s) as Box<dyn ValuePolicy>));
@@ -245,6 +258,10 @@ pub async fn run(
     let mut light_s = std::pin::pin!(light.async_stream());
     let mut touch_s = std::pin::pin!(touch.async_stream());
     let mut agenda_s = std::pin::pin!(agenda.async_stream());
+    let mut clock_s = match &clock {
+        Some(c) => c.async_stream().boxed_local(),
+        None => futures::stream::pending().boxed_local(),
+    };
     let mut shutdown = std::pin::pin!(shutdown);
     let mut r = Running {
         live: Live {
@@ -253,6 +270,7 @@ pub async fn run(
             save_every: cfg.save_every_ticks as u64,
         },
         lp,
+        sim_time: cfg.use_sim_time.then(|| SimTicker::new(cfg.tick_period())),
         node: &node,
         restoring,
         alarm,
@@ -279,17 +297,21 @@ pub async fn run(
             Some(m) = touch_s.next() => r.receive(m.map(|(m, i)| (Input::Touch(m), i))),
             Some(m) = agenda_s.next() => r.receive(m.map(|(m, i)| (Input::Agenda(m), i))),
             Some(change) = changes.recv() => r.apply(change),
-            skipped = r.live.ticker.tick() => {
-                // A change accepted before this tick applies to it, whichever
-                // branch select! polled first.
-                while let Ok(change) = changes.try_recv() {
-                    r.apply(change);
-                }
-                r.tick(skipped);
+            skipped = r.live.ticker.tick(), if r.sim_time.is_none() => {
+                r.tick(&mut changes, skipped, wall_ns());
                 if opts.max_ticks.is_some_and(|m| r.lp.counters.ticks >= m) {
                     break;
                 }
             }
+            Some(c) = clock_s.next() => match c {
+                Ok((c, _)) => {
+                    r.clock(&mut changes, c.clock.as_nanos());
+                    if opts.max_ticks.is_some_and(|m| r.lp.counters.ticks >= m) {
+                        break;
+                    }
+                }
+                Err(e) => tracing::debug!("undecodable /clock sample: {e:?}"),
+            },
         }
     }
     let summary = r.finish();
@@ -305,6 +327,9 @@ pub async fn run(
 /// parameter change touches.
 struct Running<'a> {
     lp: DecisionLoop,
+    /// The schedule in simulated time (`use_sim_time`); the wall clock's
+    /// `live.ticker` otherwise.
+    sim_time: Option<SimTicker>,
     node: &'a ros2_client::Node,
     /// Set while the loop puts `policy_path` back after a rollback.
     restoring: Arc<AtomicBool>,
@@ -330,13 +355,48 @@ struct Running<'a> {
 }
 
 impl Running<'_> {
-    fn tick(&mut self, skipped: u64) {
+    /// The receive time of a message: ROS time, simulated or the wall clock.
+    fn now(&self) -> i64 {
+        self.sim_time
+            .as_ref()
+            .map_or_else(wall_ns, SimTicker::receive_ns)
+    }
+
+    /// A `/clock` sample: the simulated time moves, and a tick runs when
+    /// one is due.
+    fn clock(&mut self, changes: &mut mpsc::UnboundedReceiver<Change>, ns: i64) {
+        let Some(sim) = self.sim_time.as_mut() else {
+            return;
+        };
+        match sim.advance(ns) {
+            SimTick::Wait => {}
+            SimTick::Tick { skipped } => self.tick(changes, skipped, ns),
+            SimTick::JumpedBack { by_ns } => {
+                self.lp.inputs.clock_went_back(ns);
+                (self.say)(
+                    LogLevel::Warn,
+                    &format!(
+                        "/clock went back {:.3} s: the tick schedule restarts from the new time",
+                        by_ns as f64 / 1e9
+                    ),
+                );
+            }
+        }
+    }
+
+    /// One tick at `tick_ns`, after `skipped` slots the clock passed.
+    fn tick(&mut self, changes: &mut mpsc::UnboundedReceiver<Change>, skipped: u64, tick_ns: i64) {
+        // A change accepted before this tick applies to it, whichever branch
+        // select! polled first.
+        while let Ok(change) = changes.try_recv() {
+            self.apply(change);
+        }
+        self.hold_sim_time_mode();
         let say = self.say;
         if skipped > 0 {
             self.lp.skipped(skipped);
         }
         let started = Instant::now();
-        let tick_ns = wall_ns();
         let tick = self.lp.tick(tick_ns);
         self.latencies.record(started.elapsed());
         self.judge_probation(tick.state.fallback);
@@ -393,7 +453,7 @@ impl Running<'_> {
 
     /// One sample from a subscription (or the reason it did not decode).
     fn receive<E: std::fmt::Debug>(&mut self, r: Result<(Input, ros2_client::MessageInfo), E>) {
-        let now = wall_ns();
+        let now = self.now();
         match r {
             Ok((input, info)) => {
                 self.gaps.see(&input, &info);
@@ -461,7 +521,11 @@ impl Running<'_> {
                 lp.set_deadline(Some(cfg.deadline()));
                 live.diag_every = Duration::from_secs_f64(cfg.diagnostics_period_s);
                 live.save_every = cfg.save_every_ticks as u64;
-                if cfg.tick_period() != live.ticker.period() {
+                if let Some(sim) = self.sim_time.as_mut() {
+                    if cfg.tick_period() != sim.period() {
+                        sim.set_period(cfg.tick_period());
+                    }
+                } else if cfg.tick_period() != live.ticker.period() {
                     // The next tick one new period from now: not at once,
                     // which would run two ticks back to back when the change
                     // is applied at the start of a tick.
@@ -470,6 +534,27 @@ impl Running<'_> {
                 }
             }
         }
+    }
+
+    /// `use_sim_time` is read at start: a live change (which ros2-client's
+    /// parameter store takes without asking the node) is put back.
+    fn hold_sim_time_mode(&mut self) {
+        let started = self.sim_time.is_some();
+        let asked = self.node.get_parameter("use_sim_time");
+        if asked.is_none() || asked == Some(ros2_client::ParameterValue::Boolean(started)) {
+            return;
+        }
+        let _ = self.node.set_parameter(
+            "use_sim_time",
+            ros2_client::ParameterValue::Boolean(started),
+        );
+        (self.say)(
+            LogLevel::Warn,
+            &format!(
+                "use_sim_time is read at start only: put back to {started}; restart the node \
+                 to change it"
+            ),
+        );
     }
 
     /// Counts a tick of the policy on probation; puts the previous policy

@@ -41,6 +41,8 @@ pub struct NodeConfig {
     /// of its first `policy_probation_s` of ticks fall back (0 s: never).
     pub policy_probation_s: f64,
     pub policy_max_fallback_rate: f64,
+    /// Tick on `/clock` (ROS time) instead of the wall clock; read at start.
+    pub use_sim_time: bool,
     pub topics: Topics,
 }
 
@@ -65,6 +67,7 @@ impl Default for NodeConfig {
             diagnostics_period_s: 1.0,
             policy_probation_s: 120.0,
             policy_max_fallback_rate: 0.2,
+            use_sim_time: false,
             topics: Topics::default(),
         }
     }
@@ -398,6 +401,27 @@ mod tests {
         assert_eq!(cfg.topics.faces, "/cam/faces");
         assert_eq!(cfg.topics.light, "/lux");
         assert!(cfg.flat().iter().any(|(n, _)| n == "topics.agenda"));
+        std::fs::remove_file(p).ok();
+    }
+
+    /// Every `ros2 param dump` holds `use_sim_time`: a file of it, and
+    /// `-p use_sim_time:=true`, are taken.
+    #[test]
+    fn use_sim_time_is_a_parameter() {
+        let p = write("/mini_decision:\n  ros__parameters:\n    use_sim_time: false\n");
+        let cfg = NodeConfig::load(
+            std::slice::from_ref(&p),
+            &[("use_sim_time".into(), "true".into())],
+            "/mini_decision",
+        )
+        .unwrap();
+        assert!(cfg.use_sim_time);
+        let e = NodeConfig::load(
+            &[],
+            &[("use_sim_time".into(), "2".into())],
+            "/mini_decision",
+        );
+        assert!(e.unwrap_err().to_string().contains("use_sim_time"));
         std::fs::remove_file(p).ok();
     }
 
