@@ -18,6 +18,9 @@ mini_decision:
     # Tick on /clock (rosgraph_msgs/Clock, ROS time) instead of the wall
     # clock, as rclcpp nodes do; read at start.
     use_sim_time: false
+    # Configure and activate at start, for systems without a lifecycle
+    # manager; false: wait unconfigured for `ros2 lifecycle set` (read at start).
+    autostart: true
     # Slower inference falls back to the heuristic for that tick (live).
     inference_deadline_ms: 5.0
     # A face counts when a detection's best score reaches this (live).

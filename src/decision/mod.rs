@@ -181,6 +181,12 @@ impl DecisionLoop {
         self.deadline = deadline;
     }
 
+    /// The next tick sends its command even when the action is unchanged
+    /// (the behaviour layer was told to stop in between).
+    pub fn command_again(&mut self) {
+        self.commanded = None;
+    }
+
     /// Ticks the clock passed without running (the caller skips them rather
     /// than running them late in a burst).
     pub fn skipped(&mut self, n: u64) {

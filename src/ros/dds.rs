@@ -85,6 +85,19 @@ pub fn latched_qos() -> QosProfile {
         .history(History::KeepLast { depth: 1 })
 }
 
+/// How soon a subscriber of the commands can tell the node is gone: the
+/// participant asserts its liveliness by itself, and a killed process stops.
+pub const COMMAND_LIVELINESS_LEASE: std::time::Duration = std::time::Duration::from_secs(2);
+
+/// The commands: latched, and with a liveliness lease, so that a behaviour
+/// layer sees a dead node (its liveliness-changed event) instead of
+/// carrying out the last command for ever.
+pub fn command_qos() -> QosProfile {
+    latched_qos()
+        .liveliness(ros2_client::qos::Liveliness::Automatic)
+        .liveliness_lease(Some(COMMAND_LIVELINESS_LEASE))
+}
+
 pub fn reliable_qos(depth: usize) -> QosProfile {
     QosProfile::publisher_default().history(History::KeepLast { depth })
 }

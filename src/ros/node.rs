@@ -7,9 +7,10 @@
 
 use super::args::RosArgs;
 use super::dds::{
-    self, DiscoveryRange, advertise, latched_qos, reliable_qos, sensor_qos, subscribe,
+    self, DiscoveryRange, advertise, command_qos, reliable_qos, sensor_qos, subscribe,
 };
 use super::diagnostics::{Gaps, Latencies, diagnostics};
+use super::lifecycle::{self, Lifecycle};
 use super::param_services::{self, Change, load_policy};
 use super::params::NodeConfig;
 use super::state_file::{restore, save};
@@ -23,6 +24,7 @@ use anyhow::Result;
 use futures::StreamExt;
 use ros2_client::log::LogLevel;
 use ros2_client::rosout::RosoutRaw;
+use ros2_client::service::Server;
 use ros2_client::{NodeName, Publisher};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -99,7 +101,7 @@ impl Outputs {
     ) -> Result<Outputs> {
         Ok(Outputs {
             // Latched: a behaviour layer that joins late gets the command.
-            action: advertise(node, &name(&t.action)?, msg::ACTION_TYPE, latched_qos())?,
+            action: advertise(node, &name(&t.action)?, msg::ACTION_TYPE, command_qos())?,
             state: advertise(node, &name(&t.state)?, msg::STATE_TYPE, reliable_qos(10))?,
             diagnostics: advertise(
                 node,
@@ -226,6 +228,8 @@ pub async fn run(
         None
     };
 
+    let (services, transition_events) = LifecycleServices::new(&mut node)?;
+
     let mut lp = DecisionLoop::new(model, Box::new(policy), cfg.inputs(), Some(cfg.deadline()));
     lp.set_shadow(shadow.map(|s| Box::new(s) as Box<dyn ValuePolicy>));
     let state_path = cfg.state_path();
@@ -270,6 +274,9 @@ pub async fn run(
             save_every: cfg.save_every_ticks as u64,
         },
         lp,
+        life: Lifecycle::Unconfigured,
+        loaded_at_start: true,
+        transition_events,
         sim_time: cfg.use_sim_time.then(|| SimTicker::new(cfg.tick_period())),
         node: &node,
         restoring,
@@ -289,15 +296,69 @@ pub async fn run(
         latencies: Latencies::default(),
         summary: RunSummary::default(),
     };
+    if cfg.autostart {
+        for ask in ["configure", "activate"] {
+            r.change_state(&lifecycle::Transition {
+                id: 0,
+                label: ask.into(),
+            })
+            .map_err(anyhow::Error::msg)?;
+        }
+    } else {
+        say(
+            LogLevel::Info,
+            "unconfigured (autostart false): waiting for `ros2 lifecycle set` configure, \
+             then activate",
+        );
+    }
+    let sv = &services;
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
+            Ok((id, req)) = sv.change_state.async_receive_request() => {
+                let success = match r.change_state(&req.transition) {
+                    Ok(()) => true,
+                    Err(why) => {
+                        (r.say)(LogLevel::Warn, &why);
+                        false
+                    }
+                };
+                let resp = lifecycle::ChangeStateResponse { success };
+                if let Err(e) = sv.change_state.send_response(id, resp) {
+                    tracing::warn!("change_state reply not sent: {e:?}");
+                }
+                if r.life == Lifecycle::Finalized {
+                    break;
+                }
+            }
+            Ok((id, _)) = sv.get_state.async_receive_request() => {
+                let resp = lifecycle::GetStateResponse { current_state: r.life.msg() };
+                let _ = sv.get_state.send_response(id, resp);
+            }
+            Ok((id, _)) = sv.get_available_states.async_receive_request() => {
+                let resp = lifecycle::GetAvailableStatesResponse {
+                    available_states: lifecycle::all_states(),
+                };
+                let _ = sv.get_available_states.send_response(id, resp);
+            }
+            Ok((id, _)) = sv.get_available_transitions.async_receive_request() => {
+                let resp = lifecycle::GetAvailableTransitionsResponse {
+                    available_transitions: lifecycle::available(r.life),
+                };
+                let _ = sv.get_available_transitions.send_response(id, resp);
+            }
+            Ok((id, _)) = sv.get_transition_graph.async_receive_request() => {
+                let resp = lifecycle::GetAvailableTransitionsResponse {
+                    available_transitions: lifecycle::graph(),
+                };
+                let _ = sv.get_transition_graph.send_response(id, resp);
+            }
             Some(m) = faces_s.next() => r.receive(m.map(|(m, i)| (Input::Faces(m), i))),
             Some(m) = light_s.next() => r.receive(m.map(|(m, i)| (Input::Light(m), i))),
             Some(m) = touch_s.next() => r.receive(m.map(|(m, i)| (Input::Touch(m), i))),
             Some(m) = agenda_s.next() => r.receive(m.map(|(m, i)| (Input::Agenda(m), i))),
             Some(change) = changes.recv() => r.apply(change),
-            skipped = r.live.ticker.tick(), if r.sim_time.is_none() => {
+            skipped = r.live.ticker.tick(), if r.sim_time.is_none() && r.life == Lifecycle::Active => {
                 r.tick(&mut changes, skipped, wall_ns());
                 if opts.max_ticks.is_some_and(|m| r.lp.counters.ticks >= m) {
                     break;
@@ -315,6 +376,9 @@ pub async fn run(
         }
     }
     let summary = r.finish();
+    // The safe command was just published: give DDS a moment to send it
+    // before the participant closes.
+    tokio::time::sleep(Duration::from_millis(100)).await;
     // Let the spinner finish (it holds the parameter services) before the
     // DDS participant goes, so that peers are told we left.
     drop(node); // tells the spinner to stop
@@ -327,6 +391,12 @@ pub async fn run(
 /// parameter change touches.
 struct Running<'a> {
     lp: DecisionLoop,
+    /// The lifecycle state: only an active node ticks and commands.
+    life: Lifecycle,
+    /// The policy was loaded (and validated) at start: the first configure
+    /// uses it rather than loading it again.
+    loaded_at_start: bool,
+    transition_events: Publisher<lifecycle::TransitionEvent>,
     /// The schedule in simulated time (`use_sim_time`); the wall clock's
     /// `live.ticker` otherwise.
     sim_time: Option<SimTicker>,
@@ -370,6 +440,7 @@ impl Running<'_> {
         };
         match sim.advance(ns) {
             SimTick::Wait => {}
+            SimTick::Tick { .. } if self.life != Lifecycle::Active => {}
             SimTick::Tick { skipped } => self.tick(changes, skipped, ns),
             SimTick::JumpedBack { by_ns } => {
                 self.lp.inputs.clock_went_back(ns);
@@ -607,10 +678,108 @@ impl Running<'_> {
         super::memory::release_freed();
     }
 
+    /// A lifecycle transition asked for by `ros2 lifecycle set` (or by
+    /// autostart): its callback, then the two transition events.
+    fn change_state(&mut self, asked: &lifecycle::Transition) -> Result<(), String> {
+        let step = lifecycle::step(self.life, asked)?;
+        let now = self.now().max(0) as u64;
+        let [into, out] = lifecycle::events(&step, now);
+        self.life = step.via;
+        let _ = self.transition_events.publish(into);
+        match step.via {
+            Lifecycle::Configuring => self.on_configure(),
+            Lifecycle::Activating => {
+                // The schedule starts now, and the first tick commands.
+                self.live.ticker = Ticker::new(self.live.ticker.period());
+                if let Some(sim) = self.sim_time.as_mut() {
+                    sim.restart();
+                }
+                self.lp.command_again();
+            }
+            Lifecycle::Deactivating => self.stand_down(),
+            Lifecycle::ShuttingDown if step.from == Lifecycle::Active => self.stand_down(),
+            _ => save(&self.lp, &self.state_path, &self.model_hash, &self.say),
+        }
+        self.life = step.to;
+        let _ = self.transition_events.publish(out);
+        (self.say)(
+            LogLevel::Info,
+            &format!("lifecycle: {} -> {}", step.from.label(), step.to.label()),
+        );
+        Ok(())
+    }
+
+    /// configure: loads and validates the policies `policy_path` and
+    /// `shadow_policy_path` name (the ones loaded at start, the first
+    /// time). A refused file leaves the embedded policy (or no shadow).
+    fn on_configure(&mut self) {
+        if std::mem::take(&mut self.loaded_at_start) {
+            return;
+        }
+        let cfg = self.shared.lock().expect("config lock").clone();
+        let mut problems = Vec::new();
+        let policy = load_policy(&cfg, &cfg.policy_path).or_else(|e| {
+            problems.push(format!(
+                "policy_path {} refused at configure: {e:#}; deciding with the embedded policy \
+                 until a valid policy_path is set",
+                cfg.policy_path
+            ));
+            load_policy(&cfg, "")
+        });
+        let shadow = (!cfg.shadow_policy_path.is_empty())
+            .then(|| load_policy(&cfg, &cfg.shadow_policy_path))
+            .and_then(|r| {
+                r.map_err(|e| {
+                    problems.push(format!(
+                        "shadow_policy_path {} refused at configure: {e:#}; running without a shadow",
+                        cfg.shadow_policy_path
+                    ))
+                })
+                .ok()
+            });
+        match policy {
+            Ok(p) => {
+                drop(self.lp.set_policy(Box::new(p)));
+            }
+            Err(e) => problems.push(format!("the embedded policy: {e:#}")),
+        }
+        self.lp
+            .set_shadow(shadow.map(|s| Box::new(s) as Box<dyn ValuePolicy>));
+        self.probation = None;
+        self.alarm = problems.first().cloned();
+        for p in &problems {
+            (self.say)(LogLevel::Error, p);
+        }
+    }
+
+    /// Stops commanding: the safe command (no action) goes out first, then
+    /// the state is saved.
+    fn stand_down(&mut self) {
+        let now = self.now();
+        let none = msg::ActionCommand::none(
+            msg::Header::at(now, ""),
+            self.lp.tick_count(),
+            self.lp.policy_id(),
+        );
+        if let Some(rec) = self.recorder.as_mut()
+            && let Err(e) = rec.write(&self.topics.action, now, now, &none)
+        {
+            tracing::error!("recording: {e}");
+        }
+        if let Err(e) = self.out.action.publish(none) {
+            tracing::warn!("safe command not published: {e:?}");
+        }
+        save(&self.lp, &self.state_path, &self.model_hash, &self.say);
+    }
+
     /// Saves the last tick's state and says what the run did.
-    fn finish(self) -> RunSummary {
+    fn finish(mut self) -> RunSummary {
         if self.status_line {
             eprintln!();
+        }
+        if self.life == Lifecycle::Active {
+            // A signal: the same safe command as a shutdown transition.
+            self.stand_down();
         }
         save(&self.lp, &self.state_path, &self.model_hash, &self.say);
         (self.say)(
@@ -626,6 +795,66 @@ impl Running<'_> {
             policy_id: self.lp.policy_id().to_string(),
             ..self.summary
         }
+    }
+}
+
+/// The `lifecycle_msgs` services of the node, in the request/reply mapping
+/// of its parameter services, and `~/transition_event`.
+struct LifecycleServices {
+    change_state: Server<lifecycle::ChangeStateRequest, lifecycle::ChangeStateResponse>,
+    get_state: Server<lifecycle::Empty, lifecycle::GetStateResponse>,
+    get_available_states: Server<lifecycle::Empty, lifecycle::GetAvailableStatesResponse>,
+    get_available_transitions: Server<lifecycle::Empty, lifecycle::GetAvailableTransitionsResponse>,
+    get_transition_graph: Server<lifecycle::Empty, lifecycle::GetAvailableTransitionsResponse>,
+}
+
+impl LifecycleServices {
+    /// The services, and the publisher of `~/transition_event`.
+    fn new(node: &mut ros2_client::Node) -> Result<(Self, Publisher<lifecycle::TransitionEvent>)> {
+        let fqn = node.fully_qualified_name();
+        fn server<Q: ros2_client::Message + Clone + 'static, A: ros2_client::Message + 'static>(
+            node: &mut ros2_client::Node,
+            fqn: &str,
+            service: &str,
+            ty: &str,
+        ) -> Result<Server<Q, A>> {
+            let name = ros2_client::Name::new(fqn, service)
+                .map_err(|e| anyhow::anyhow!("{fqn}/{service}: {e:?}"))?;
+            node.create_server(
+                ros2_client::ServiceMapping::Enhanced,
+                &name,
+                &ros2_client::ServiceTypeName::new("lifecycle_msgs", ty),
+                reliable_qos(10),
+                reliable_qos(10),
+            )
+            .map_err(|e| anyhow::anyhow!("lifecycle service {fqn}/{service}: {e:?}"))
+        }
+        let events = ros2_client::Name::new(&fqn, "transition_event")
+            .map_err(|e| anyhow::anyhow!("{fqn}/transition_event: {e:?}"))?;
+        let events = advertise(
+            node,
+            &events,
+            ("lifecycle_msgs", "TransitionEvent"),
+            reliable_qos(10),
+        )?;
+        let services = LifecycleServices {
+            change_state: server(node, &fqn, "change_state", "ChangeState")?,
+            get_state: server(node, &fqn, "get_state", "GetState")?,
+            get_available_states: server(node, &fqn, "get_available_states", "GetAvailableStates")?,
+            get_available_transitions: server(
+                node,
+                &fqn,
+                "get_available_transitions",
+                "GetAvailableTransitions",
+            )?,
+            get_transition_graph: server(
+                node,
+                &fqn,
+                "get_transition_graph",
+                "GetAvailableTransitions",
+            )?,
+        };
+        Ok((services, events))
     }
 }
 

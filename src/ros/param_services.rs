@@ -12,7 +12,7 @@ use std::sync::{Arc, Mutex};
 use tokio::sync::mpsc;
 
 /// Parameters that only take effect at start.
-const READ_ONLY: &[&str] = &["models_dir", "model_config", "state_file"];
+const READ_ONLY: &[&str] = &["models_dir", "model_config", "state_file", "autostart"];
 
 /// A change from the parameter services, applied by the loop between ticks.
 pub enum Change {

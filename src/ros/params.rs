@@ -43,6 +43,9 @@ pub struct NodeConfig {
     pub policy_max_fallback_rate: f64,
     /// Tick on `/clock` (ROS time) instead of the wall clock; read at start.
     pub use_sim_time: bool,
+    /// Configure and activate at start (no lifecycle manager needed); with
+    /// false, wait unconfigured for `ros2 lifecycle set`. Read at start.
+    pub autostart: bool,
     pub topics: Topics,
 }
 
@@ -68,6 +71,7 @@ impl Default for NodeConfig {
             policy_probation_s: 120.0,
             policy_max_fallback_rate: 0.2,
             use_sim_time: false,
+            autostart: true,
             topics: Topics::default(),
         }
     }

@@ -108,6 +108,12 @@ impl SimTicker {
         self.next_ns = self.now_ns() + self.period_ns;
     }
 
+    /// The next sample ticks (an activation): the schedule starts again
+    /// from the current time.
+    pub fn restart(&mut self) {
+        self.next_ns = self.now_ns();
+    }
+
     /// A `/clock` sample at `ns`.
     pub fn advance(&mut self, ns: i64) -> SimTick {
         let Some(prev) = self.now_ns.replace(ns) else {
