@@ -47,11 +47,12 @@ mini_decision:
     # heuristic (over at least 20 ticks), the previous policy is put back.
     policy_probation_s: 120.0
     policy_max_fallback_rate: 0.2
-    # Topic names before remapping (-r from:=to also works).
+    # Topic names before remapping (-r from:=to also works); relative, so that
+    # the node's namespace (-r __ns:=/robot1) moves them.
     topics:
-      faces: /mini/faces
-      light: /mini/light
-      touch: /mini/touch
-      agenda: /mini/agenda
-      action: /mini/decision/action
-      state: /mini/decision/state
+      faces: mini/faces
+      light: mini/light
+      touch: mini/touch
+      agenda: mini/agenda
+      action: mini/decision/action
+      state: mini/decision/state

@@ -743,9 +743,9 @@ fn remapped_names_are_the_ones_on_the_graph() {
         "-r",
         "__ns:=/robot1",
         "-r",
-        "/mini/faces:=/camera/faces",
+        "mini/faces:=/camera/faces",
         "-r",
-        "/mini/decision/state:=decision_state",
+        "mini/decision/state:=decision_state",
     ]
     .map(String::from)
     .to_vec();
@@ -756,8 +756,14 @@ fn remapped_names_are_the_ones_on_the_graph() {
         let states = reader::<msg::DecisionState>(&mut t, "/robot1/decision_state", STATE_TYPE);
         let diagnostics = reader::<msg::DiagnosticArray>(&mut t, "/diagnostics", DIAGNOSTICS_TYPE);
         let getter = param_client(&mut t, "/robot1/brain", "get_parameters", "GetParameters");
+        // The default names are relative: the namespace moves them.
+        let commands = latched_reader(&mut t, "/robot1/mini/decision/action");
         let spinner = t.spinner().unwrap();
         tokio::spawn(spinner.spin());
+        timeout(Duration::from_secs(20), commands.async_take())
+            .await
+            .expect("the commands under the namespace")
+            .unwrap();
         let mut states = std::pin::pin!(states.async_stream());
         let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
         loop {

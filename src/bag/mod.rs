@@ -227,7 +227,9 @@ pub struct InputTopics {
 }
 
 impl From<&crate::msg::Topics> for InputTopics {
+    /// Relative names are taken in the root namespace.
     fn from(t: &crate::msg::Topics) -> Self {
+        let t = t.absolute();
         InputTopics {
             faces: t.faces.clone(),
             light: t.light.clone(),

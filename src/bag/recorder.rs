@@ -49,7 +49,8 @@ impl Recorder {
         })?;
         let mut r = Recorder {
             cfg,
-            topics,
+            // Relative names are recorded as in the root namespace.
+            topics: topics.absolute(),
             out: None,
             opened: Instant::now(),
             bytes: 0,

@@ -140,7 +140,9 @@ fn first_difference(want: &str, got: &str) -> Option<String> {
 }
 
 pub fn replay_bag(args: &ReplayArgs) -> Result<()> {
-    let (cfg, model) = args.node.load()?;
+    let (mut cfg, model) = args.node.load()?;
+    // Bags hold names in the root namespace.
+    cfg.topics = cfg.topics.absolute();
     let policy: Box<dyn ValuePolicy> = match &args.policy {
         Some(p) => Box::new(OnnxPolicy::load(p)?),
         None if cfg.policy_path.is_empty() => Box::new(OnnxPolicy::shipped()?),

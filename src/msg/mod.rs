@@ -12,7 +12,9 @@ pub use types::*;
 
 use serde::{Deserialize, Serialize};
 
-/// Topic names (before remapping).
+/// Topic names (before remapping). The defaults are relative, so that the
+/// node's namespace moves them: `mini/faces` is `/mini/faces` in the root
+/// namespace and `/robot1/mini/faces` under `__ns:=/robot1`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Topics {
@@ -27,13 +29,38 @@ pub struct Topics {
 impl Default for Topics {
     fn default() -> Self {
         Topics {
-            faces: "/mini/faces".into(),
-            light: "/mini/light".into(),
-            touch: "/mini/touch".into(),
-            agenda: "/mini/agenda".into(),
-            action: "/mini/decision/action".into(),
-            state: "/mini/decision/state".into(),
+            faces: "mini/faces".into(),
+            light: "mini/light".into(),
+            touch: "mini/touch".into(),
+            agenda: "mini/agenda".into(),
+            action: "mini/decision/action".into(),
+            state: "mini/decision/state".into(),
         }
+    }
+}
+
+impl Topics {
+    /// Each name through `f` (resolution in a namespace, remapping).
+    pub fn map(&self, f: impl Fn(&str) -> String) -> Topics {
+        Topics {
+            faces: f(&self.faces),
+            light: f(&self.light),
+            touch: f(&self.touch),
+            agenda: f(&self.agenda),
+            action: f(&self.action),
+            state: f(&self.state),
+        }
+    }
+
+    /// The names in the root namespace, as a bag recorded there holds them.
+    pub fn absolute(&self) -> Topics {
+        self.map(|n| {
+            if n.starts_with('/') {
+                n.to_string()
+            } else {
+                format!("/{n}")
+            }
+        })
     }
 }
 

@@ -104,8 +104,12 @@ pub fn reliable_qos(depth: usize) -> QosProfile {
 
 /// A topic's remapped, parsed ROS name.
 pub fn ros_name(ros: &RosArgs, namespace: &str, name: &str) -> Result<Name> {
-    let full = ros.remap(name, namespace);
-    Name::parse(&full).map_err(|e| anyhow::anyhow!("topic {full}: {e:?}"))
+    parse_name(&ros.remap(name, namespace))
+}
+
+/// A resolved topic name, parsed.
+pub fn parse_name(full: &str) -> Result<Name> {
+    Name::parse(full).map_err(|e| anyhow::anyhow!("topic {full}: {e:?}"))
 }
 
 /// Subscribes to `name` of type `pkg/msg/Type`.

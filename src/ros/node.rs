@@ -71,12 +71,9 @@ type InputSubscriptions = (
     Sub<msg::AgendaEvent>,
 );
 
-/// The four input subscriptions (remapped names).
-fn subscribe_inputs(
-    node: &mut ros2_client::Node,
-    t: &Topics,
-    name: &impl Fn(&str) -> Result<ros2_client::Name>,
-) -> Result<InputSubscriptions> {
+/// The four input subscriptions (`t`: resolved and remapped names).
+fn subscribe_inputs(node: &mut ros2_client::Node, t: &Topics) -> Result<InputSubscriptions> {
+    let name = dds::parse_name;
     Ok((
         subscribe(node, &name(&t.faces)?, msg::FACES_TYPE, sensor_qos())?,
         subscribe(node, &name(&t.light)?, msg::LIGHT_TYPE, sensor_qos())?,
@@ -94,21 +91,18 @@ struct Outputs {
 }
 
 impl Outputs {
+    /// `t`: resolved and remapped names.
     fn advertise(
         node: &mut ros2_client::Node,
         t: &Topics,
-        name: &impl Fn(&str) -> Result<ros2_client::Name>,
+        diagnostics: &ros2_client::Name,
     ) -> Result<Outputs> {
+        let name = dds::parse_name;
         Ok(Outputs {
             // Latched: a behaviour layer that joins late gets the command.
             action: advertise(node, &name(&t.action)?, msg::ACTION_TYPE, command_qos())?,
             state: advertise(node, &name(&t.state)?, msg::STATE_TYPE, reliable_qos(10))?,
-            diagnostics: advertise(
-                node,
-                &name("/diagnostics")?,
-                msg::DIAGNOSTICS_TYPE,
-                reliable_qos(10),
-            )?,
+            diagnostics: advertise(node, diagnostics, msg::DIAGNOSTICS_TYPE, reliable_qos(10))?,
         })
     }
 }
@@ -212,8 +206,11 @@ pub async fn run(
     };
 
     let name = |n: &str| dds::ros_name(&opts.ros, &namespace, n);
-    let (faces, light, touch, agenda) = subscribe_inputs(&mut node, &cfg.topics, &name)?;
-    let out = Outputs::advertise(&mut node, &cfg.topics, &name)?;
+    // Resolved in the node's namespace and remapped once: the names on the
+    // graph, and in recordings.
+    let topics = cfg.topics.map(|n| opts.ros.remap(n, &namespace));
+    let (faces, light, touch, agenda) = subscribe_inputs(&mut node, &topics)?;
+    let out = Outputs::advertise(&mut node, &topics, &name("/diagnostics")?)?;
     // Simulated time: ticks follow /clock (rclcpp's clock QoS: best effort,
     // the latest sample).
     let clock = if cfg.use_sim_time {
@@ -253,7 +250,7 @@ pub async fn run(
 
     let recorder = match &opts.record {
         Some(rc) => Some(
-            Recorder::new(rc.clone(), cfg.topics.clone(), &lp.snapshot(&model_hash))
+            Recorder::new(rc.clone(), topics.clone(), &lp.snapshot(&model_hash))
                 .map_err(anyhow::Error::from)?,
         ),
         None => None,
@@ -283,7 +280,7 @@ pub async fn run(
         alarm,
         probation: None,
         recorder,
-        topics: cfg.topics.clone(),
+        topics,
         out,
         shared,
         state_path,
