@@ -231,10 +231,14 @@ def main():
     dp = DomainParticipant(domain)
     best_effort = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(5))
     reliable = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
+    # A behaviour layer that must see a dead node asks for a liveliness lease:
+    # it matches only a writer that offers one at least as short (the node
+    # offers 2 s), and its liveliness-changed event then fires on a death.
     latched = Qos(
         Policy.Reliability.Reliable(duration(seconds=1)),
         Policy.Durability.TransientLocal,
         Policy.History.KeepLast(1),
+        Policy.Liveliness.Automatic(duration(seconds=3)),
     )
     faces = DataWriter(dp, Topic(dp, "rt/mini/faces", Detection2DArray), best_effort)
     light = DataWriter(dp, Topic(dp, "rt/mini/light", Illuminance), best_effort)
@@ -267,7 +271,7 @@ def main():
         cmd = got[0] if got else None
         time.sleep(0.05)
     if cmd is None:
-        sys.exit("no latched ActionCommand for a late subscriber")
+        sys.exit("no latched ActionCommand for a late subscriber asking a 3 s liveliness lease")
     if ACTIONS[cmd.action] != cmd.action_name or len(cmd.action_values) != 10:
         sys.exit("ActionCommand decoded wrong: %r" % (cmd,))
     print("ActionCommand: %s (tick %d, policy %s)" % (cmd.action_name, cmd.tick, cmd.policy_id))
