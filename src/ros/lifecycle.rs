@@ -322,8 +322,8 @@ mod tests {
             ]
         );
         assert_eq!(all_states().len(), 11);
-        // Seven steps in, four distinct ends out (the shutdowns share one).
-        assert_eq!(graph().len(), 7 + 4);
+        // Seven steps in, five distinct ends out (the shutdowns share one).
+        assert_eq!(graph().len(), 7 + 5);
         let [into, out] = events(&step(Unconfigured, &by_label("configure")).unwrap(), 5);
         assert_eq!(
             (
