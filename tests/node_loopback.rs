@@ -1656,7 +1656,7 @@ fn the_lifecycle_configures_activates_deactivates_and_shuts_down() {
         next_state_after(&mut states, 0).await;
 
         // The commands until the safe one (no action), within 10 s.
-        let until_none = async || {
+        let until_none = async |when: &str| {
             timeout(Duration::from_secs(10), async {
                 loop {
                     let (c, _) = commands.async_take().await.unwrap();
@@ -1666,11 +1666,11 @@ fn the_lifecycle_configures_activates_deactivates_and_shuts_down() {
                 }
             })
             .await
-            .expect("the safe command")
+            .unwrap_or_else(|_| panic!("no safe command at {when}"))
         };
         // Deactivate: the safe command first, then silence.
         assert!(set("deactivate").await);
-        let none = until_none().await;
+        let none = until_none("deactivate").await;
         assert_eq!(none.action_name, "none");
         while timeout(Duration::from_millis(300), states.next())
             .await
@@ -1691,11 +1691,93 @@ fn the_lifecycle_configures_activates_deactivates_and_shuts_down() {
         assert_ne!(again.action, msg::ActionCommand::ACTION_NONE);
         // Shutdown from active: the safe command, then the node ends.
         assert!(set("shutdown").await);
-        until_none().await;
+        until_none("shutdown").await;
         // The test stops the node anyway when it returns; wait for it to
         // have gone by itself first.
         sleep(Duration::from_millis(800)).await;
     });
     assert!(summary.ticks >= 2, "{summary:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A peer of the other ROS 2 distribution (its `ros_discovery_info` in the
+/// other Gid layout) cannot see the node: the node says so on /rosout,
+/// naming the peer's nodes and the build that would match them.
+#[test]
+fn a_peer_of_another_distribution_is_named_in_the_log() {
+    use mini_decision::ros::distro::{self, ParticipantEntities, layouts};
+    use ros2_client::dds::rustdds::{
+        DomainParticipantBuilder, QosPolicyBuilder, TopicKind, policy,
+    };
+    let dir = temp_dir("distro");
+    beside_node(options(config(&dir), 175, None), |mut t| async move {
+        let rosout = subscribe::<ros2_client::log::Log>(
+            &mut t,
+            &name("/rosout"),
+            ("rcl_interfaces", "Log"),
+            QosProfile::subscription_default()
+                .reliability_reliable(WhenFull::DEFAULT)
+                .durability(Durability::TransientLocal)
+                .history(History::KeepLast { depth: 100 }),
+        )
+        .unwrap();
+        let spinner = t.spinner().unwrap();
+        tokio::spawn(spinner.spin());
+        // A bare participant that writes its nodes as the other distribution does.
+        let dp = DomainParticipantBuilder::new(175)
+            .with_only_networks([std::net::IpAddr::from([127, 0, 0, 1])])
+            .build()
+            .unwrap();
+        let qos = QosPolicyBuilder::new()
+            .reliability(policy::Reliability::Reliable {
+                max_blocking_time: ros2_client::dds::rustdds::Duration::from_millis(100),
+            })
+            .durability(policy::Durability::TransientLocal)
+            .history(policy::History::KeepLast { depth: 1 })
+            .build();
+        let topic = dp
+            .create_topic(
+                distro::TOPIC.into(),
+                distro::TYPE.into(),
+                &qos,
+                TopicKind::NoKey,
+            )
+            .unwrap();
+        let writer = dp
+            .create_publisher(&qos)
+            .unwrap()
+            .create_datawriter_no_key_cdr::<layouts::Other>(&topic, None)
+            .unwrap();
+        let json = serde_json::json!({
+            "gid": {"data": vec![9u8; if layouts::OTHER == "humble" { 24 } else { 16 }]},
+            "node_entities_info_seq": [{
+                "node_namespace": "/",
+                "node_name": "face_detector",
+                "reader_gid_seq": [],
+                "writer_gid_seq": [],
+            }],
+        });
+        let entry: ParticipantEntities<_> = serde_json::from_value(json).unwrap();
+        writer.write(entry, None).unwrap();
+        let log = timeout(Duration::from_secs(20), async {
+            loop {
+                let (log, _) = rosout.async_take().await.unwrap();
+                if log.msg.contains("discovery format") {
+                    return log;
+                }
+            }
+        })
+        .await
+        .expect("the node names the peer of the other distribution");
+        assert_eq!(log.level, ros2_client::log::Log::WARN);
+        assert!(log.msg.contains("/face_detector"), "{}", log.msg);
+        assert!(
+            !log.msg.contains("tester"),
+            "a peer of this build's distribution: {}",
+            log.msg
+        );
+        assert!(log.msg.contains(layouts::OTHER_FEATURES), "{}", log.msg);
+        drop(writer);
+    });
     std::fs::remove_dir_all(&dir).ok();
 }

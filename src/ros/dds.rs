@@ -161,3 +161,27 @@ mod tests {
         assert!(DiscoveryRange::parse(Some("galaxy"), None).is_err());
     }
 }
+
+/// A plain DDS reader of `topic` (no `rt/` prefix: ROS's own discovery
+/// topics), reliable and transient local, as rmw writes them.
+pub fn dds_reader<D: serde::de::DeserializeOwned + 'static>(
+    context: &Context,
+    topic: &str,
+    type_name: &str,
+) -> Result<ros2_client::dds::rustdds::no_key::DataReader<D>> {
+    use ros2_client::dds::rustdds::{QosPolicyBuilder, TopicKind, policy};
+    let qos = QosPolicyBuilder::new()
+        .reliability(policy::Reliability::Reliable {
+            max_blocking_time: ros2_client::dds::rustdds::Duration::from_millis(100),
+        })
+        .durability(policy::Durability::TransientLocal)
+        .history(policy::History::KeepLast { depth: 8 })
+        .build();
+    let dp = context.domain_participant();
+    let t = dp
+        .create_topic(topic.into(), type_name.into(), &qos, TopicKind::NoKey)
+        .map_err(|e| anyhow::anyhow!("topic {topic}: {e:?}"))?;
+    dp.create_subscriber(&qos)
+        .and_then(|s| s.create_datareader_no_key_cdr::<D>(&t, Some(qos.clone())))
+        .map_err(|e| anyhow::anyhow!("reading {topic}: {e:?}"))
+}

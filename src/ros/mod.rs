@@ -1,6 +1,7 @@
 //! ROS 2 around the decision loop: the command-line conventions of ROS
 //! nodes (`args`), the node's parameters (`params`) and their services
-//! (`param_services`), the managed lifecycle (`lifecycle`), DDS setup and QoS (`dds`), the tick schedule
+//! (`param_services`), the managed lifecycle (`lifecycle`), peers of another
+//! distribution (`distro`), DDS setup and QoS (`dds`), the tick schedule
 //! (`ticker`), `/diagnostics` (`diagnostics`), the saved state
 //! (`state_file`), the run loop (`node`) and a simulated robot on DDS
 //! (`sim_robot`). The messages themselves are in [`crate::msg`].
@@ -8,6 +9,7 @@
 pub mod args;
 pub mod dds;
 pub mod diagnostics;
+pub mod distro;
 pub mod lifecycle;
 mod memory;
 pub mod node;

@@ -10,6 +10,7 @@ use super::dds::{
     self, DiscoveryRange, advertise, command_qos, reliable_qos, sensor_qos, subscribe,
 };
 use super::diagnostics::{Gaps, Latencies, diagnostics};
+use super::distro;
 use super::lifecycle::{self, Lifecycle};
 use super::param_services::{self, Change, load_policy};
 use super::params::NodeConfig;
@@ -170,6 +171,10 @@ pub async fn run(
     let options = param_services::declare(&shared, tx, &running, &restoring);
 
     let context = dds::context(opts.domain_id, opts.discovery)?;
+    let discovery_ours =
+        dds::dds_reader::<distro::layouts::Ours>(&context, distro::TOPIC, distro::TYPE)?;
+    let discovery_other =
+        dds::dds_reader::<distro::layouts::Other>(&context, distro::TOPIC, distro::TYPE)?;
     let mut node = context
         .new_node(
             NodeName::new(&namespace, &node_name)
@@ -259,6 +264,9 @@ pub async fn run(
     let mut light_s = std::pin::pin!(light.async_stream());
     let mut touch_s = std::pin::pin!(touch.async_stream());
     let mut agenda_s = std::pin::pin!(agenda.async_stream());
+    let mut discovery_ours = discovery_ours.async_sample_stream();
+    let mut discovery_other = discovery_other.async_sample_stream();
+    let mut distros = distro::DistroWatch::default();
     let mut clock_s = match &clock {
         Some(c) => c.async_stream().boxed_local(),
         None => futures::stream::pending().boxed_local(),
@@ -328,6 +336,18 @@ pub async fn run(
                     break;
                 }
             }
+            Some(Ok(e)) = discovery_ours.next() => {
+                let who = prefix(e.sample_info().writer_guid());
+                if let Some(w) = distros.ours(who, e.value()) {
+                    (r.say)(LogLevel::Warn, &w);
+                }
+            }
+            Some(Ok(e)) = discovery_other.next() => {
+                let who = prefix(e.sample_info().writer_guid());
+                if let Some(w) = distros.other(who, e.value()) {
+                    (r.say)(LogLevel::Warn, &w);
+                }
+            }
             Ok((id, _)) = sv.get_state.async_receive_request() => {
                 let resp = lifecycle::GetStateResponse { current_state: r.life.msg() };
                 let _ = sv.get_state.send_response(id, resp);
@@ -374,14 +394,21 @@ pub async fn run(
     }
     let summary = r.finish();
     // The safe command was just published: give DDS a moment to send it
-    // before the participant closes.
-    tokio::time::sleep(Duration::from_millis(100)).await;
+    // (and repair a lost packet) before the participant closes.
+    tokio::time::sleep(Duration::from_millis(250)).await;
     // Let the spinner finish (it holds the parameter services) before the
     // DDS participant goes, so that peers are told we left.
     drop(node); // tells the spinner to stop
     // Half a second, so that the node is gone within a second of a signal.
     let _ = tokio::time::timeout(Duration::from_millis(500), spin).await;
     Ok(summary)
+}
+
+/// A participant's GUID prefix.
+fn prefix(writer: ros2_client::dds::rustdds::GUID) -> [u8; 12] {
+    let mut p = [0; 12];
+    p.copy_from_slice(&writer.to_bytes()[..12]);
+    p
 }
 
 /// The running node's loop state: everything a tick, a sample or a
