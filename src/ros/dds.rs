@@ -140,28 +140,6 @@ pub fn advertise<D: Serialize>(
         .map_err(|e| anyhow::anyhow!("publishing {name:?}: {e:?}"))
 }
 
-#[cfg(test)]
-mod tests {
-    use super::DiscoveryRange::{self, *};
-
-    #[test]
-    fn discovery_range_follows_the_ros_variables() {
-        let p = |r, l| DiscoveryRange::parse(r, l).unwrap();
-        assert_eq!(p(None, None), Subnet);
-        assert_eq!(p(None, Some("1")), Localhost);
-        assert_eq!(p(None, Some("0")), Subnet);
-        assert_eq!(p(Some("localhost"), None), Localhost);
-        assert_eq!(p(Some("OFF"), None), Localhost);
-        assert_eq!(
-            p(Some("SUBNET"), Some("1")),
-            Subnet,
-            "the newer variable wins"
-        );
-        assert_eq!(p(Some(""), Some("1")), Localhost);
-        assert!(DiscoveryRange::parse(Some("galaxy"), None).is_err());
-    }
-}
-
 /// A plain DDS reader of `topic` (no `rt/` prefix: ROS's own discovery
 /// topics), reliable and transient local, as rmw writes them.
 pub fn dds_reader<D: serde::de::DeserializeOwned + 'static>(
@@ -184,4 +162,26 @@ pub fn dds_reader<D: serde::de::DeserializeOwned + 'static>(
     dp.create_subscriber(&qos)
         .and_then(|s| s.create_datareader_no_key_cdr::<D>(&t, Some(qos.clone())))
         .map_err(|e| anyhow::anyhow!("reading {topic}: {e:?}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::DiscoveryRange::{self, *};
+
+    #[test]
+    fn discovery_range_follows_the_ros_variables() {
+        let p = |r, l| DiscoveryRange::parse(r, l).unwrap();
+        assert_eq!(p(None, None), Subnet);
+        assert_eq!(p(None, Some("1")), Localhost);
+        assert_eq!(p(None, Some("0")), Subnet);
+        assert_eq!(p(Some("localhost"), None), Localhost);
+        assert_eq!(p(Some("OFF"), None), Localhost);
+        assert_eq!(
+            p(Some("SUBNET"), Some("1")),
+            Subnet,
+            "the newer variable wins"
+        );
+        assert_eq!(p(Some(""), Some("1")), Localhost);
+        assert!(DiscoveryRange::parse(Some("galaxy"), None).is_err());
+    }
 }
