@@ -6,7 +6,9 @@ including the latched command a late subscriber receives. Then it sets the
 node's `policy_path` parameter as `ros2 param set` does on Fast DDS (ROS 2's
 default middleware: the request on `rq/mini_decision/set_parametersRequest`,
 no header in the payload, the reply on `rr/...Reply`): a missing file is
-refused with its reason and changes nothing, a valid one swaps in.
+refused with its reason and changes nothing, a valid one swaps in. Last, the
+lifecycle, as `ros2 lifecycle` drives it on Fast DDS: active, then deactivate
+(ACTION_NONE reaches the command topic) and activate again.
 
     ROS_DOMAIN_ID=N python dds_interop.py [SWAP_TO.onnx]   # node running on domain N
 """
@@ -204,6 +206,38 @@ class SetParametersResponse(IdlStruct, typename="rcl_interfaces::srv::dds_::SetP
 
 PARAMETER_STRING = 4
 
+@dataclass
+class LifecycleState(IdlStruct, typename="lifecycle_msgs::msg::dds_::State_"):
+    id: t.uint8
+    label: str
+
+
+@dataclass
+class LifecycleTransition(IdlStruct, typename="lifecycle_msgs::msg::dds_::Transition_"):
+    id: t.uint8
+    label: str
+
+
+@dataclass
+class GetStateRequest(IdlStruct, typename="lifecycle_msgs::srv::dds_::GetState_Request_"):
+    structure_needs_at_least_one_member: t.uint8 = 0
+
+
+@dataclass
+class GetStateResponse(IdlStruct, typename="lifecycle_msgs::srv::dds_::GetState_Response_"):
+    current_state: LifecycleState
+
+
+@dataclass
+class ChangeStateRequest(IdlStruct, typename="lifecycle_msgs::srv::dds_::ChangeState_Request_"):
+    transition: LifecycleTransition
+
+
+@dataclass
+class ChangeStateResponse(IdlStruct, typename="lifecycle_msgs::srv::dds_::ChangeState_Response_"):
+    success: bool
+
+
 # ActionCommand's ACTION_ constants: 0 is no action.
 ACTIONS = ["none", "sleep", "wait", "play_with_user", "play_alone", "talk", "meditate",
            "request_affect", "call_user", "planned_activity", "tell_reminder"]
@@ -278,6 +312,53 @@ def main():
 
     if len(sys.argv) > 1:
         swap_policy(dp, reliable, states, sys.argv[1], cmd.policy_id)
+    lifecycle(dp, reliable, actions)
+
+
+def call(dp, reliable, service, request, response_type, accept=lambda r: True):
+    """One call of the node's service `service`, as Fast DDS carries it
+    (re-sent until the node's server has matched us and answers)."""
+    req_type = type(request)
+    requests = DataWriter(dp, Topic(dp, "rq/mini_decision/%sRequest" % service, req_type), reliable)
+    replies = DataReader(
+        dp, Topic(dp, "rr/mini_decision/%sReply" % service, response_type), reliable)
+    deadline = time.time() + 15
+    while time.time() < deadline:
+        requests.write(request)
+        end = time.time() + 1
+        while time.time() < end:
+            for reply in replies.take(N=10):
+                if accept(reply):
+                    return reply
+            time.sleep(0.02)
+    sys.exit("no %s reply from the node" % service)
+
+
+def lifecycle(dp, reliable, actions):
+    """`ros2 lifecycle get/set` on the node: active (autostart), then
+    deactivate (the safe command, ACTION_NONE, reaches the behaviour layer)
+    and activate again."""
+    state = call(dp, reliable, "get_state", GetStateRequest(), GetStateResponse)
+    if state.current_state.label != "active" or state.current_state.id != 3:
+        sys.exit("lifecycle state %r, not active" % (state.current_state,))
+    for ask, want in (("deactivate", "inactive"), ("activate", "active")):
+        reply = call(dp, reliable, "change_state",
+                     ChangeStateRequest(transition=LifecycleTransition(id=0, label=ask)),
+                     ChangeStateResponse)
+        if not reply.success:
+            sys.exit("lifecycle %s refused" % ask)
+        got = call(dp, reliable, "get_state", GetStateRequest(), GetStateResponse,
+                   accept=lambda r: r.current_state.label == want)
+        print("lifecycle: %s -> %s" % (ask, got.current_state.label))
+        if ask == "deactivate":
+            deadline = time.time() + 10
+            none = None
+            while time.time() < deadline and none is None:
+                none = next((c for c in actions.take(N=10) if c.action == 0), None)
+                time.sleep(0.05)
+            if none is None or none.action_name != "none":
+                sys.exit("no ACTION_NONE command after deactivate")
+            print("ActionCommand after deactivate: %s (%d)" % (none.action_name, none.action))
 
 
 def swap_policy(dp, reliable, states, path, active_id):
