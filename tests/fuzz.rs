@@ -5,7 +5,9 @@
 //! or an abort. A seeded ChaCha stream picks the mutations, so a failure is
 //! reproduced by its case number. `cargo test` runs a short budget;
 //! `MINI_DECISION_FUZZ_SCALE=K cargo test --test fuzz` K times as many.
-//! (Not coverage-guided: cargo-fuzz needs a nightly toolchain.)
+//! The same seeds start the coverage-guided fuzzers (`fuzz/`): with
+//! `MINI_DECISION_FUZZ_CORPUS=DIR` these tests also write them, per target,
+//! under `DIR/<target>/` (`fuzz/run.sh` does).
 
 use mini_decision::bag::{InputTopics, read_inputs};
 use mini_decision::decision::SavedState;
@@ -57,6 +59,21 @@ fn mutate(rng: &mut ChaCha8Rng, seed: &[u8]) -> Vec<u8> {
     b
 }
 
+/// With `MINI_DECISION_FUZZ_CORPUS` set, writes `seeds` (each after
+/// `prefix`) as the seed corpus of the coverage-guided target `target`.
+fn corpus(target: &str, prefix: &[u8], seeds: &[Vec<u8>]) {
+    let Some(dir) = std::env::var_os("MINI_DECISION_FUZZ_CORPUS") else {
+        return;
+    };
+    let dir = PathBuf::from(dir).join(target);
+    std::fs::create_dir_all(&dir).unwrap();
+    for (k, s) in seeds.iter().enumerate() {
+        let bytes = [prefix, s].concat();
+        let name = format!("seed-{}-{k}", prefix.first().copied().unwrap_or(0));
+        std::fs::write(dir.join(name), bytes).unwrap();
+    }
+}
+
 /// Runs `decode` on `n` mutants of each seed; a panic names the case.
 fn fuzz(name: &str, seeds: &[Vec<u8>], n: usize, mut decode: impl FnMut(&[u8])) {
     let mut rng = ChaCha8Rng::seed_from_u64(0xF022);
@@ -98,6 +115,9 @@ fn bag_samples() -> [Vec<Vec<u8>>; 4] {
 #[test]
 fn subscribed_messages_decode_or_refuse() {
     let [faces, light, touch, agenda] = bag_samples();
+    for (k, seeds) in [&faces, &light, &touch, &agenda].into_iter().enumerate() {
+        corpus("cdr_inputs", &[k as u8], &seeds[..seeds.len().min(8)]);
+    }
     let n = cases(3000);
     fuzz("faces", &faces, n, |b| {
         let _ = cdr::decode::<msg::Detection2DArray>(b);
@@ -118,6 +138,7 @@ fn bags_read_or_refuse() {
     let fixture = std::fs::read("tests/data/session-2min-seed3.mcap").unwrap();
     let path = std::env::temp_dir().join(format!("mini-fuzz-{}.mcap", std::process::id()));
     let topics = InputTopics::from(&Topics::default());
+    corpus("mcap", &[], std::slice::from_ref(&fixture));
     fuzz("mcap", &[fixture], cases(150), |b| {
         std::fs::write(&path, b).unwrap();
         let _ = read_inputs(&path, &topics);
@@ -131,6 +152,7 @@ fn policy_files_load_or_refuse() {
         std::fs::read("models/ddqn.onnx").unwrap(),
         std::fs::read("models/rainbow.onnx").unwrap(),
     ];
+    corpus("onnx", &[], &seeds);
     fuzz("onnx", &seeds, cases(150), |b| {
         let _ = OnnxPolicy::from_bytes(b, "fuzzed.onnx");
     });
@@ -150,12 +172,16 @@ fn text_inputs_parse_or_refuse() {
         lp.snapshot("x")
     })
     .unwrap();
+    corpus("state_file", &[], std::slice::from_ref(&state));
     fuzz("state file", &[state], n, |b| {
         if let Ok(s) = serde_json::from_slice::<SavedState>(b) {
             let _ = s.validate();
         }
     });
     let yaml = |p: &str| std::fs::read(p).unwrap();
+    corpus("config_yaml", &[0], &[yaml("config/model.yaml")]);
+    corpus("config_yaml", &[1], &[yaml("config/sim.yaml")]);
+    corpus("config_yaml", &[2], &[yaml("config/node.yaml")]);
     fuzz("model.yaml", &[yaml("config/model.yaml")], n, |b| {
         let _ = ModelConfig::from_yaml(&String::from_utf8_lossy(b), "fuzzed");
     });
@@ -170,6 +196,7 @@ fn text_inputs_parse_or_refuse() {
         let _ = NodeConfig::load(std::slice::from_ref(&file), &[], "/mini_decision");
     });
     let args = b"--ros-args -r __node:=mini -r __ns:=/robot -p tick_period_s:=0.25 -r /mini/faces:=/camera/faces --params-file config/node.yaml -p x:=[1,2]".to_vec();
+    corpus("ros_args", &[], std::slice::from_ref(&args));
     fuzz("--ros-args", &[args], n, |b| {
         let words: Vec<String> = String::from_utf8_lossy(b)
             .split(' ')
@@ -181,4 +208,45 @@ fn text_inputs_parse_or_refuse() {
         }
     });
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// The requests of the node's services: parameters (decoded by
+/// ros2-client) and the lifecycle's.
+#[test]
+fn service_requests_decode_or_refuse() {
+    use mini_decision::ros::lifecycle::{self, ChangeStateRequest, Lifecycle, Transition};
+    use ros2_client::rcl_interfaces as rcl;
+    use ros2_client::{Parameter, ParameterValue};
+    let set = rcl::SetParametersRequest {
+        parameter: vec![
+            Parameter {
+                name: "policy_path".into(),
+                value: ParameterValue::String("ddqn.onnx".into()),
+            }
+            .into(),
+            Parameter {
+                name: "tick_period_s".into(),
+                value: ParameterValue::Double(0.25),
+            }
+            .into(),
+        ],
+    };
+    let get = rcl::GetParametersRequest {
+        names: vec!["policy_path".into(), "topics.faces".into()],
+    };
+    let change = ChangeStateRequest {
+        transition: Transition {
+            id: 0,
+            label: "configure".into(),
+        },
+    };
+    let seeds = vec![cdr::encode(&set), cdr::encode(&get), cdr::encode(&change)];
+    corpus("cdr_requests", &[], &seeds);
+    fuzz("requests", &seeds, cases(3000), |b| {
+        let _ = cdr::decode::<rcl::SetParametersRequest>(b);
+        let _ = cdr::decode::<rcl::GetParametersRequest>(b);
+        if let Ok(r) = cdr::decode::<ChangeStateRequest>(b) {
+            let _ = lifecycle::step(Lifecycle::Unconfigured, &r.transition);
+        }
+    });
 }

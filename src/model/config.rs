@@ -63,11 +63,31 @@ pub(crate) fn parse_validated<T: serde::de::DeserializeOwned>(
     Ok(cfg)
 }
 
+/// The largest configuration file read (a path to a device or a huge file
+/// must not exhaust memory).
+pub const MAX_CONFIG_BYTES: u64 = 4 << 20;
+
 pub(crate) fn read_file(path: &Path) -> Result<String, ConfigError> {
-    std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+    read_bounded(path, MAX_CONFIG_BYTES).map_err(|source| ConfigError::Read {
         path: path.display().to_string(),
         source,
     })
+}
+
+/// A text file of at most `limit` bytes.
+pub fn read_bounded(path: &Path, limit: u64) -> std::io::Result<String> {
+    use std::io::Read;
+    let mut text = String::new();
+    std::fs::File::open(path)?
+        .take(limit + 1)
+        .read_to_string(&mut text)?;
+    if text.len() as u64 > limit {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("more than {limit} bytes: not a configuration file"),
+        ));
+    }
+    Ok(text)
 }
 
 /// One value per biological process, every one required.

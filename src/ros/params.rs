@@ -3,6 +3,7 @@
 //! overrides, in that order, checked before the node starts.
 
 use crate::decision::InputConfig;
+use crate::model::config::MAX_CONFIG_BYTES;
 use crate::msg::Topics;
 use serde::{Deserialize, Serialize};
 use serde_yaml::{Mapping, Value};
@@ -98,9 +99,11 @@ impl NodeConfig {
     ) -> Result<NodeConfig, ParamsError> {
         let mut tree = serde_yaml::to_value(NodeConfig::default()).expect("plain data");
         for path in files {
-            let text = std::fs::read_to_string(path).map_err(|e| ParamsError::File {
-                path: path.clone(),
-                problem: e.to_string(),
+            let text = crate::model::config::read_bounded(path, MAX_CONFIG_BYTES).map_err(|e| {
+                ParamsError::File {
+                    path: path.clone(),
+                    problem: e.to_string(),
+                }
             })?;
             let params = params_for(&text, node_fqn).map_err(|problem| ParamsError::File {
                 path: path.clone(),
@@ -406,6 +409,19 @@ mod tests {
         assert_eq!(cfg.topics.light, "/lux");
         assert!(cfg.flat().iter().any(|(n, _)| n == "topics.agenda"));
         std::fs::remove_file(p).ok();
+    }
+
+    /// A device or a huge file named as a parameters file is refused, not
+    /// read without end.
+    #[test]
+    fn a_parameters_file_is_bounded() {
+        let e = NodeConfig::load(&[PathBuf::from("/dev/zero")], &[], "/mini_decision")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("/dev/zero") && e.contains("not a configuration file"),
+            "{e}"
+        );
     }
 
     /// Every `ros2 param dump` holds `use_sim_time`: a file of it, and

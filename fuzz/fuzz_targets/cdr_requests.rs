@@ -1,0 +1,23 @@
+//! The CDR of the requests the node's services take: parameters (decoded by
+//! ros2-client) and the lifecycle's.
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+use mini_decision::msg::cdr;
+use mini_decision::ros::lifecycle;
+use ros2_client::rcl_interfaces as rcl;
+
+fuzz_target!(|data: &[u8]| {
+    let _ = cdr::decode::<rcl::SetParametersRequest>(data);
+    let _ = cdr::decode::<rcl::GetParametersRequest>(data);
+    let _ = cdr::decode::<rcl::ListParametersRequest>(data);
+    let _ = cdr::decode::<rcl::DescribeParametersRequest>(data);
+    if let Ok(r) = cdr::decode::<lifecycle::ChangeStateRequest>(data) {
+        for from in [
+            lifecycle::Lifecycle::Unconfigured,
+            lifecycle::Lifecycle::Active,
+        ] {
+            let _ = lifecycle::step(from, &r.transition);
+        }
+    }
+    let _ = cdr::decode::<lifecycle::Empty>(data);
+});
