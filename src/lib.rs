@@ -40,15 +40,16 @@
 //! }
 //! ```
 
-// Without the `full` feature only the light core is built (model, world,
-// env), for the Python package; the rest needs the heavy dependencies.
-#[cfg(feature = "full")]
+// Without features only the light core is built (model, world, env), for
+// the Python package; `robot` adds what runs on the robot (messages,
+// decisions, policies, bags, the node), `full` the learning stack.
+#[cfg(feature = "robot")]
 pub mod bag;
-#[cfg(feature = "full")]
+#[cfg(feature = "robot")]
 pub mod clock;
 #[cfg(feature = "full")]
 pub mod compare;
-#[cfg(feature = "full")]
+#[cfg(feature = "robot")]
 pub mod decision;
 pub mod env;
 #[cfg(feature = "full")]
@@ -57,10 +58,10 @@ pub mod files;
 #[cfg(feature = "full")]
 pub mod learn;
 pub mod model;
-#[cfg(feature = "full")]
+#[cfg(feature = "robot")]
 pub mod msg;
-#[cfg(feature = "full")]
+#[cfg(feature = "robot")]
 pub mod policy;
-#[cfg(feature = "full")]
+#[cfg(feature = "robot")]
 pub mod ros;
 pub mod world;
