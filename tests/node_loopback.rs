@@ -142,6 +142,38 @@ fn param_client<
     .unwrap()
 }
 
+/// The node's log, as `ros2 topic echo /rosout` reads it.
+fn rosout_reader(t: &mut Node) -> ros2_client::Subscription<ros2_client::log::Log> {
+    subscribe::<ros2_client::log::Log>(
+        t,
+        &name("/rosout"),
+        ("rcl_interfaces", "Log"),
+        QosProfile::subscription_default()
+            .reliability_reliable(WhenFull::DEFAULT)
+            .durability(Durability::TransientLocal)
+            .history(History::KeepLast { depth: 100 }),
+    )
+    .unwrap()
+}
+
+/// The first /rosout entry that contains `needle`, or the test fails
+/// within 20 s.
+async fn logged(
+    rosout: &ros2_client::Subscription<ros2_client::log::Log>,
+    needle: &str,
+) -> ros2_client::log::Log {
+    timeout(Duration::from_secs(20), async {
+        loop {
+            let (log, _) = rosout.async_take().await.unwrap();
+            if log.msg.contains(needle) {
+                return log;
+            }
+        }
+    })
+    .await
+    .unwrap_or_else(|_| panic!("/rosout never said {needle:?}"))
+}
+
 fn runtime() -> tokio::runtime::Runtime {
     tokio::runtime::Builder::new_current_thread()
         .enable_all()
@@ -365,17 +397,7 @@ fn a_valid_policy_swaps_in_and_an_invalid_one_is_refused() {
     let summary = beside_node(options(cfg, 162, None), |mut t| async move {
         let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
         let setter = param_client(&mut t, "/mini_decision", "set_parameters", "SetParameters");
-        // The node's log, as `ros2 topic echo /rosout` reads it.
-        let rosout = subscribe::<ros2_client::log::Log>(
-            &mut t,
-            &name("/rosout"),
-            ("rcl_interfaces", "Log"),
-            QosProfile::subscription_default()
-                .reliability_reliable(WhenFull::DEFAULT)
-                .durability(Durability::TransientLocal)
-                .history(History::KeepLast { depth: 100 }),
-        )
-        .unwrap();
+        let rosout = rosout_reader(&mut t);
         let getter = param_client(&mut t, "/mini_decision", "get_parameters", "GetParameters");
         let spinner = t.spinner().unwrap();
         tokio::spawn(spinner.spin());
@@ -1207,16 +1229,7 @@ fn a_bad_policy_at_start_is_refused_loudly_and_a_faulting_swap_rolls_back() {
         let diagnostics = reader::<msg::DiagnosticArray>(&mut t, "/diagnostics", DIAGNOSTICS_TYPE);
         let setter = param_client(&mut t, "/mini_decision", "set_parameters", "SetParameters");
         let getter = param_client(&mut t, "/mini_decision", "get_parameters", "GetParameters");
-        let rosout = subscribe::<ros2_client::log::Log>(
-            &mut t,
-            &name("/rosout"),
-            ("rcl_interfaces", "Log"),
-            QosProfile::subscription_default()
-                .reliability_reliable(WhenFull::DEFAULT)
-                .durability(Durability::TransientLocal)
-                .history(History::KeepLast { depth: 100 }),
-        )
-        .unwrap();
+        let rosout = rosout_reader(&mut t);
         let spinner = t.spinner().unwrap();
         tokio::spawn(spinner.spin());
         let mut diagnostics = std::pin::pin!(diagnostics.async_stream());
@@ -1241,18 +1254,6 @@ fn a_bad_policy_at_start_is_refused_loudly_and_a_faulting_swap_rolls_back() {
                 .value
                 .clone()
         };
-        let logged = async |needle: &str| {
-            timeout(Duration::from_secs(10), async {
-                loop {
-                    let (log, _) = rosout.async_take().await.unwrap();
-                    if log.msg.contains(needle) {
-                        return log;
-                    }
-                }
-            })
-            .await
-            .unwrap_or_else(|_| panic!("/rosout never said {needle:?}"))
-        };
 
         // Started, on the embedded policy, with the refusal as an error.
         let s = status(0).await;
@@ -1263,7 +1264,7 @@ fn a_bad_policy_at_start_is_refused_loudly_and_a_faulting_swap_rolls_back() {
             s.message
         );
         assert_eq!(value(&s, "active_policy"), embedded);
-        let log = logged("corrupt.onnx refused at start").await;
+        let log = logged(&rosout, "corrupt.onnx refused at start").await;
         assert_eq!(log.level, ros2_client::log::Log::ERROR);
         assert_eq!(
             get_param(&t, &getter, "policy_path").await,
@@ -1288,7 +1289,7 @@ fn a_bad_policy_at_start_is_refused_loudly_and_a_faulting_swap_rolls_back() {
         )
         .await;
         assert!(ok, "{reason}");
-        let log = logged("rolled back").await;
+        let log = logged(&rosout, "rolled back").await;
         assert_eq!(log.level, ros2_client::log::Log::ERROR);
         assert!(
             log.msg
@@ -1471,16 +1472,7 @@ fn a_simulated_clock_that_jumps_back_restarts_the_schedule() {
     beside_node(options(cfg, 173, None), |mut t| async move {
         let clock = clock_writer(&mut t);
         let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
-        let rosout = subscribe::<ros2_client::log::Log>(
-            &mut t,
-            &name("/rosout"),
-            ("rcl_interfaces", "Log"),
-            QosProfile::subscription_default()
-                .reliability_reliable(WhenFull::DEFAULT)
-                .durability(Durability::TransientLocal)
-                .history(History::KeepLast { depth: 100 }),
-        )
-        .unwrap();
+        let rosout = rosout_reader(&mut t);
         let spinner = t.spinner().unwrap();
         tokio::spawn(spinner.spin());
         let mut states = std::pin::pin!(states.async_stream());
@@ -1517,17 +1509,8 @@ fn a_simulated_clock_that_jumps_back_restarts_the_schedule() {
         .await
         .expect("ticks after the clock went back");
         assert!(back.header.stamp.as_nanos() >= SIM_EPOCH);
-        timeout(Duration::from_secs(10), async {
-            loop {
-                let (log, _) = rosout.async_take().await.unwrap();
-                if log.msg.contains("/clock went back 3600") {
-                    assert_eq!(log.level, ros2_client::log::Log::WARN);
-                    return;
-                }
-            }
-        })
-        .await
-        .expect("the jump is logged");
+        let log = logged(&rosout, "/clock went back 3600").await;
+        assert_eq!(log.level, ros2_client::log::Log::WARN);
     });
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -1706,21 +1689,10 @@ fn the_lifecycle_configures_activates_deactivates_and_shuts_down() {
 #[test]
 fn a_peer_of_another_distribution_is_named_in_the_log() {
     use mini_decision::ros::distro::{self, ParticipantEntities, layouts};
-    use ros2_client::dds::rustdds::{
-        DomainParticipantBuilder, QosPolicyBuilder, TopicKind, policy,
-    };
+    use ros2_client::dds::rustdds::{DomainParticipantBuilder, TopicKind};
     let dir = temp_dir("distro");
     beside_node(options(config(&dir), 175, None), |mut t| async move {
-        let rosout = subscribe::<ros2_client::log::Log>(
-            &mut t,
-            &name("/rosout"),
-            ("rcl_interfaces", "Log"),
-            QosProfile::subscription_default()
-                .reliability_reliable(WhenFull::DEFAULT)
-                .durability(Durability::TransientLocal)
-                .history(History::KeepLast { depth: 100 }),
-        )
-        .unwrap();
+        let rosout = rosout_reader(&mut t);
         let spinner = t.spinner().unwrap();
         tokio::spawn(spinner.spin());
         // A bare participant that writes its nodes as the other distribution does.
@@ -1728,13 +1700,7 @@ fn a_peer_of_another_distribution_is_named_in_the_log() {
             .with_only_networks([std::net::IpAddr::from([127, 0, 0, 1])])
             .build()
             .unwrap();
-        let qos = QosPolicyBuilder::new()
-            .reliability(policy::Reliability::Reliable {
-                max_blocking_time: ros2_client::dds::rustdds::Duration::from_millis(100),
-            })
-            .durability(policy::Durability::TransientLocal)
-            .history(policy::History::KeepLast { depth: 1 })
-            .build();
+        let qos = dds::discovery_qos();
         let topic = dp
             .create_topic(
                 distro::TOPIC.into(),
@@ -1759,16 +1725,7 @@ fn a_peer_of_another_distribution_is_named_in_the_log() {
         });
         let entry: ParticipantEntities<_> = serde_json::from_value(json).unwrap();
         writer.write(entry, None).unwrap();
-        let log = timeout(Duration::from_secs(20), async {
-            loop {
-                let (log, _) = rosout.async_take().await.unwrap();
-                if log.msg.contains("discovery format") {
-                    return log;
-                }
-            }
-        })
-        .await
-        .expect("the node names the peer of the other distribution");
+        let log = logged(&rosout, "discovery format").await;
         assert_eq!(log.level, ros2_client::log::Log::WARN);
         assert!(log.msg.contains("/face_detector"), "{}", log.msg);
         assert!(

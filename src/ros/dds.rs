@@ -140,21 +140,28 @@ pub fn advertise<D: Serialize>(
         .map_err(|e| anyhow::anyhow!("publishing {name:?}: {e:?}"))
 }
 
-/// A plain DDS reader of `topic` (no `rt/` prefix: ROS's own discovery
-/// topics), reliable and transient local, as rmw writes them.
-pub fn dds_reader<D: serde::de::DeserializeOwned + 'static>(
-    context: &Context,
-    topic: &str,
-    type_name: &str,
-) -> Result<ros2_client::dds::rustdds::no_key::DataReader<D>> {
-    use ros2_client::dds::rustdds::{QosPolicyBuilder, TopicKind, policy};
-    let qos = QosPolicyBuilder::new()
+/// The QoS of ROS's own discovery topic, as rmw writes it: reliable,
+/// transient local.
+pub fn discovery_qos() -> ros2_client::dds::rustdds::QosPolicies {
+    use ros2_client::dds::rustdds::{QosPolicyBuilder, policy};
+    QosPolicyBuilder::new()
         .reliability(policy::Reliability::Reliable {
             max_blocking_time: ros2_client::dds::rustdds::Duration::from_millis(100),
         })
         .durability(policy::Durability::TransientLocal)
         .history(policy::History::KeepLast { depth: 8 })
-        .build();
+        .build()
+}
+
+/// A plain DDS reader of `topic` (no `rt/` prefix: ROS's own discovery
+/// topics), with [`discovery_qos`].
+pub fn dds_reader<D: serde::de::DeserializeOwned + 'static>(
+    context: &Context,
+    topic: &str,
+    type_name: &str,
+) -> Result<ros2_client::dds::rustdds::no_key::DataReader<D>> {
+    use ros2_client::dds::rustdds::TopicKind;
+    let qos = discovery_qos();
     let dp = context.domain_participant();
     let t = dp
         .create_topic(topic.into(), type_name.into(), &qos, TopicKind::NoKey)

@@ -392,10 +392,17 @@ pub async fn run(
             },
         }
     }
+    // The safe command was just published: give DDS time to deliver it (a
+    // lost packet is repaired after a heartbeat) before the participant
+    // closes. A signal must end the node within a second; a shutdown
+    // transition has no such hurry.
+    let linger = if r.life == Lifecycle::Finalized {
+        Duration::from_secs(1)
+    } else {
+        Duration::from_millis(250)
+    };
     let summary = r.finish();
-    // The safe command was just published: give DDS a moment to send it
-    // (and repair a lost packet) before the participant closes.
-    tokio::time::sleep(Duration::from_millis(250)).await;
+    tokio::time::sleep(linger).await;
     // Let the spinner finish (it holds the parameter services) before the
     // DDS participant goes, so that peers are told we left.
     drop(node); // tells the spinner to stop
