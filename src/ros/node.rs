@@ -21,6 +21,7 @@ use crate::clock::wall_ns;
 use crate::decision::{DecisionLoop, Input, TickOutput, ValuePolicy};
 use crate::model::{Model, ModelConfig};
 use crate::msg::{self, Topics};
+use crate::policy::onnx::OnnxPolicy;
 use anyhow::Result;
 use futures::StreamExt;
 use ros2_client::log::LogLevel;
@@ -130,39 +131,13 @@ pub async fn run(
     // A policy file that fails at start is refused loudly, and the node
     // decides with the embedded policy: a restart would fail the same way,
     // and a robot without decisions is worse than one on the shipped policy.
-    let mut alarm = None;
-    let policy = match load_policy(&cfg, &cfg.policy_path) {
-        Ok(p) => p,
-        Err(e) if !cfg.policy_path.is_empty() => {
-            alarm = Some(format!(
-                "policy_path {} refused at start: {e:#}; deciding with the embedded policy \
-                 until a valid policy_path is set",
-                cfg.policy_path
-            ));
-            cfg.policy_path.clear();
-            load_policy(&cfg, "")?
-        }
-        Err(e) => return Err(e),
-    };
-    if let Some(w) = policy.model_mismatch(&model) {
+    let loaded = load_policies(&mut cfg, "start")?;
+    if let Some(w) = loaded.policy.model_mismatch(&model) {
         tracing::warn!("{w}");
     }
-    let mut shadow_refused = None;
-    let shadow = if cfg.shadow_policy_path.is_empty() {
-        None
-    } else {
-        match load_policy(&cfg, &cfg.shadow_policy_path) {
-            Ok(p) => Some(p),
-            Err(e) => {
-                shadow_refused = Some(format!(
-                    "shadow_policy_path {} refused at start: {e:#}; running without a shadow",
-                    cfg.shadow_policy_path
-                ));
-                cfg.shadow_policy_path.clear();
-                None
-            }
-        }
-    };
+    let (policy, shadow) = (loaded.policy, loaded.shadow);
+    let alarm = loaded.policy_refused;
+    let shadow_refused = loaded.shadow_refused;
 
     let shared = Arc::new(Mutex::new(cfg.clone()));
     let (tx, mut changes) = mpsc::unbounded_channel::<Change>();
@@ -409,6 +384,57 @@ pub async fn run(
     // Half a second, so that the node is gone within a second of a signal.
     let _ = tokio::time::timeout(Duration::from_millis(500), spin).await;
     Ok(summary)
+}
+
+/// The policies a configuration names, loaded and validated.
+struct Loaded {
+    policy: OnnxPolicy,
+    shadow: Option<OnnxPolicy>,
+    policy_refused: Option<String>,
+    shadow_refused: Option<String>,
+}
+
+/// Loads the policies `cfg` names, at `when` (start, configure). A refused
+/// file leaves the embedded policy (or no shadow), its path is cleared in
+/// `cfg`, and the reason is returned; only the embedded policy failing is
+/// an error.
+fn load_policies(cfg: &mut NodeConfig, when: &str) -> Result<Loaded> {
+    let mut policy_refused = None;
+    let policy = match load_policy(cfg, &cfg.policy_path) {
+        Ok(p) => p,
+        Err(e) if !cfg.policy_path.is_empty() => {
+            policy_refused = Some(format!(
+                "policy_path {} refused at {when}: {e:#}; deciding with the embedded policy \
+                 until a valid policy_path is set",
+                cfg.policy_path
+            ));
+            cfg.policy_path.clear();
+            load_policy(cfg, "")?
+        }
+        Err(e) => return Err(e),
+    };
+    let mut shadow_refused = None;
+    let shadow = if cfg.shadow_policy_path.is_empty() {
+        None
+    } else {
+        match load_policy(cfg, &cfg.shadow_policy_path) {
+            Ok(p) => Some(p),
+            Err(e) => {
+                shadow_refused = Some(format!(
+                    "shadow_policy_path {} refused at {when}: {e:#}; running without a shadow",
+                    cfg.shadow_policy_path
+                ));
+                cfg.shadow_policy_path.clear();
+                None
+            }
+        }
+    };
+    Ok(Loaded {
+        policy,
+        shadow,
+        policy_refused,
+        shadow_refused,
+    })
 }
 
 /// A participant's GUID prefix.
@@ -747,38 +773,21 @@ impl Running<'_> {
         if std::mem::take(&mut self.loaded_at_start) {
             return;
         }
-        let cfg = self.shared.lock().expect("config lock").clone();
-        let mut problems = Vec::new();
-        let policy = load_policy(&cfg, &cfg.policy_path).or_else(|e| {
-            problems.push(format!(
-                "policy_path {} refused at configure: {e:#}; deciding with the embedded policy \
-                 until a valid policy_path is set",
-                cfg.policy_path
-            ));
-            load_policy(&cfg, "")
-        });
-        let shadow = (!cfg.shadow_policy_path.is_empty())
-            .then(|| load_policy(&cfg, &cfg.shadow_policy_path))
-            .and_then(|r| {
-                r.map_err(|e| {
-                    problems.push(format!(
-                        "shadow_policy_path {} refused at configure: {e:#}; running without a shadow",
-                        cfg.shadow_policy_path
-                    ))
-                })
-                .ok()
-            });
-        match policy {
-            Ok(p) => {
-                drop(self.lp.set_policy(Box::new(p)));
+        // A copy: the parameters keep naming the files asked for.
+        let mut cfg = self.shared.lock().expect("config lock").clone();
+        let (refused, shadow) = match load_policies(&mut cfg, "configure") {
+            Ok(l) => {
+                drop(self.lp.set_policy(Box::new(l.policy)));
+                let refused = [l.policy_refused, l.shadow_refused];
+                (refused.into_iter().flatten().collect(), l.shadow)
             }
-            Err(e) => problems.push(format!("the embedded policy: {e:#}")),
-        }
+            Err(e) => (vec![format!("the embedded policy: {e:#}")], None),
+        };
         self.lp
             .set_shadow(shadow.map(|s| Box::new(s) as Box<dyn ValuePolicy>));
         self.probation = None;
-        self.alarm = problems.first().cloned();
-        for p in &problems {
+        self.alarm = refused.first().cloned();
+        for p in &refused {
             (self.say)(LogLevel::Error, p);
         }
     }
