@@ -54,6 +54,7 @@ fn options(cfg: NodeConfig, domain_id: u16, max_ticks: Option<u64>) -> RunOption
         ros: RosArgs::default(),
         domain_id,
         discovery: DiscoveryRange::Localhost,
+        rmw_implementation: None,
         max_ticks,
         status_line: false,
         record: None,
@@ -132,12 +133,34 @@ fn param_client<
     service: &str,
     ty: &str,
 ) -> ros2_client::service::Client<Req, Resp> {
-    t.create_client::<Req, Resp>(
+    mapped_client(
+        t,
         ServiceMapping::Enhanced,
+        node,
+        "rcl_interfaces",
+        service,
+        ty,
+    )
+}
+
+/// A client of `node`'s service `service` (type `pkg/ty`) in `mapping`.
+fn mapped_client<
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + 'static,
+>(
+    t: &mut Node,
+    mapping: ServiceMapping,
+    node: &str,
+    pkg: &str,
+    service: &str,
+    ty: &str,
+) -> ros2_client::service::Client<Req, Resp> {
+    t.create_client::<Req, Resp>(
+        mapping,
         &Name::new(node, service).unwrap(),
-        &ServiceTypeName::new("rcl_interfaces", ty),
-        reliable_qos(1),
-        reliable_qos(1),
+        &ServiceTypeName::new(pkg, ty),
+        reliable_qos(10),
+        reliable_qos(10),
     )
     .unwrap()
 }
@@ -1525,14 +1548,8 @@ fn lifecycle_client<
     service: &str,
     ty: &str,
 ) -> ros2_client::service::Client<Req, Resp> {
-    t.create_client::<Req, Resp>(
-        ServiceMapping::Enhanced,
-        &Name::new("/mini_decision", service).unwrap(),
-        &ServiceTypeName::new("lifecycle_msgs", ty),
-        reliable_qos(10),
-        reliable_qos(10),
-    )
-    .unwrap()
+    let mapping = ServiceMapping::Enhanced;
+    mapped_client(t, mapping, "/mini_decision", "lifecycle_msgs", service, ty)
 }
 
 async fn call<Req: ros2_client::Message + Clone + 'static, Resp: ros2_client::Message + 'static>(
@@ -1735,6 +1752,111 @@ fn a_peer_of_another_distribution_is_named_in_the_log() {
         );
         assert!(log.msg.contains(layouts::OTHER_FEATURES), "{}", log.msg);
         drop(writer);
+    });
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// With `RMW_IMPLEMENTATION=rmw_cyclonedds_cpp` the parameter and lifecycle
+/// services speak Cyclone DDS's request/reply mapping (a header before the
+/// payload), as `ros2 param` and `ros2 lifecycle` do on that middleware.
+#[test]
+fn on_cyclone_dds_the_services_speak_its_mapping() {
+    use mini_decision::ros::lifecycle::{Empty, GetStateResponse};
+    use ros2_client::rcl_interfaces::{
+        DescribeParametersRequest, DescribeParametersResponse, ListParametersRequest,
+        ListParametersResponse,
+    };
+    let dir = temp_dir("cyclone");
+    std::fs::create_dir_all(dir.join("models")).unwrap();
+    let mut opts = options(config(&dir), 176, None);
+    opts.rmw_implementation = Some("rmw_cyclonedds_cpp".into());
+    beside_node(opts, |mut t| async move {
+        let cyclone = ServiceMapping::Cyclone;
+        let node = "/mini_decision";
+        let rcl = "rcl_interfaces";
+        let list = mapped_client::<ListParametersRequest, ListParametersResponse>(
+            &mut t,
+            cyclone,
+            node,
+            rcl,
+            "list_parameters",
+            "ListParameters",
+        );
+        let describe = mapped_client::<DescribeParametersRequest, DescribeParametersResponse>(
+            &mut t,
+            cyclone,
+            node,
+            rcl,
+            "describe_parameters",
+            "DescribeParameters",
+        );
+        let setter = mapped_client(
+            &mut t,
+            cyclone,
+            node,
+            rcl,
+            "set_parameters",
+            "SetParameters",
+        );
+        let getter = mapped_client(
+            &mut t,
+            cyclone,
+            node,
+            rcl,
+            "get_parameters",
+            "GetParameters",
+        );
+        let state = mapped_client::<Empty, GetStateResponse>(
+            &mut t,
+            cyclone,
+            node,
+            "lifecycle_msgs",
+            "get_state",
+            "GetState",
+        );
+        let spinner = t.spinner().unwrap();
+        tokio::spawn(spinner.spin());
+
+        let names = call(
+            &t,
+            &list,
+            ListParametersRequest {
+                prefixes: vec![],
+                depth: 0,
+            },
+        )
+        .await
+        .result
+        .names;
+        for want in [
+            "policy_path",
+            "tick_period_s",
+            "topics.faces",
+            "use_sim_time",
+        ] {
+            assert!(names.iter().any(|n| n == want), "{want} not in {names:?}");
+        }
+        let described = call(
+            &t,
+            &describe,
+            DescribeParametersRequest {
+                names: vec!["models_dir".into(), "policy_path".into()],
+            },
+        )
+        .await
+        .values;
+        assert!(described[0].read_only && !described[1].read_only);
+        let (ok, reason) = set_param(&t, &setter, "policy_path", "missing.onnx").await;
+        assert!(!ok && reason.contains("missing.onnx"), "{reason}");
+        let (ok, reason) =
+            set_value(&t, &setter, "tick_period_s", ParameterValue::Double(0.2)).await;
+        assert!(ok, "{reason}");
+        assert_eq!(
+            get_param(&t, &getter, "tick_period_s").await,
+            ParameterValue::Double(0.2)
+        );
+        let life = call(&t, &state, Empty::default()).await;
+        assert_eq!(life.current_state.label, "active");
     });
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -87,6 +87,7 @@ pub fn run(args: &NodeArgs, ros_args: &[String]) -> Result<()> {
         ros: ros.clone(),
         domain_id,
         discovery: DiscoveryRange::from_env()?,
+        rmw_implementation: std::env::var("RMW_IMPLEMENTATION").ok(),
         max_ticks: args.ticks,
         status_line: args.status || args.simulated_robot,
         record: args

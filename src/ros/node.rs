@@ -14,6 +14,7 @@ use super::distro;
 use super::lifecycle::{self, Lifecycle};
 use super::param_services::{self, Change, load_policy};
 use super::params::NodeConfig;
+use super::services::{self, LifecycleServices, ParameterServices};
 use super::state_file::{restore, save};
 use super::ticker::{SimTick, SimTicker, Ticker};
 use crate::bag::recorder::{Recorder, RecorderConfig};
@@ -26,7 +27,6 @@ use anyhow::Result;
 use futures::StreamExt;
 use ros2_client::log::LogLevel;
 use ros2_client::rosout::RosoutRaw;
-use ros2_client::service::Server;
 use ros2_client::{NodeName, Publisher};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -45,6 +45,9 @@ pub struct RunOptions {
     /// ROS_DOMAIN_ID (0 when unset).
     pub domain_id: u16,
     pub discovery: DiscoveryRange,
+    /// `RMW_IMPLEMENTATION`: the middleware whose request/reply mapping the
+    /// services speak.
+    pub rmw_implementation: Option<String>,
     /// Stop after this many ticks (tests, demos); run until a signal
     /// otherwise.
     pub max_ticks: Option<u64>,
@@ -205,7 +208,9 @@ pub async fn run(
         None
     };
 
-    let (services, transition_events) = LifecycleServices::new(&mut node)?;
+    let (mapping, unknown_rmw) = services::mapping_for(opts.rmw_implementation.as_deref());
+    let (lifecycle_sv, transition_events) = LifecycleServices::new(&mut node, mapping)?;
+    let parameter_sv = ParameterServices::new(&mut node, mapping)?;
 
     let mut lp = DecisionLoop::new(model, Box::new(policy), cfg.inputs(), Some(cfg.deadline()));
     lp.set_shadow(shadow.map(|s| Box::new(s) as Box<dyn ValuePolicy>));
@@ -226,6 +231,9 @@ pub async fn run(
 
     for refused in alarm.iter().chain(&shadow_refused) {
         say(LogLevel::Error, refused);
+    }
+    if let Some(w) = unknown_rmw {
+        say(LogLevel::Warn, &w);
     }
 
     let recorder = match &opts.record {
@@ -291,10 +299,12 @@ pub async fn run(
              then activate",
         );
     }
-    let sv = &services;
+    let sv = &lifecycle_sv;
+    let mut parameters = Box::pin(parameter_sv.serve(&node));
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
+            () = &mut parameters => unreachable!("the parameter services answer for ever"),
             Ok((id, req)) = sv.change_state.async_receive_request() => {
                 let success = match r.change_state(&req.transition) {
                     Ok(()) => true,
@@ -377,6 +387,7 @@ pub async fn run(
         Duration::from_millis(250)
     };
     let summary = r.finish();
+    drop(parameters);
     tokio::time::sleep(linger).await;
     // Let the spinner finish (it holds the parameter services) before the
     // DDS participant goes, so that peers are told we left.
@@ -835,66 +846,6 @@ impl Running<'_> {
             policy_id: self.lp.policy_id().to_string(),
             ..self.summary
         }
-    }
-}
-
-/// The `lifecycle_msgs` services of the node, in the request/reply mapping
-/// of its parameter services, and `~/transition_event`.
-struct LifecycleServices {
-    change_state: Server<lifecycle::ChangeStateRequest, lifecycle::ChangeStateResponse>,
-    get_state: Server<lifecycle::Empty, lifecycle::GetStateResponse>,
-    get_available_states: Server<lifecycle::Empty, lifecycle::GetAvailableStatesResponse>,
-    get_available_transitions: Server<lifecycle::Empty, lifecycle::GetAvailableTransitionsResponse>,
-    get_transition_graph: Server<lifecycle::Empty, lifecycle::GetAvailableTransitionsResponse>,
-}
-
-impl LifecycleServices {
-    /// The services, and the publisher of `~/transition_event`.
-    fn new(node: &mut ros2_client::Node) -> Result<(Self, Publisher<lifecycle::TransitionEvent>)> {
-        let fqn = node.fully_qualified_name();
-        fn server<Q: ros2_client::Message + Clone + 'static, A: ros2_client::Message + 'static>(
-            node: &mut ros2_client::Node,
-            fqn: &str,
-            service: &str,
-            ty: &str,
-        ) -> Result<Server<Q, A>> {
-            let name = ros2_client::Name::new(fqn, service)
-                .map_err(|e| anyhow::anyhow!("{fqn}/{service}: {e:?}"))?;
-            node.create_server(
-                ros2_client::ServiceMapping::Enhanced,
-                &name,
-                &ros2_client::ServiceTypeName::new("lifecycle_msgs", ty),
-                reliable_qos(10),
-                reliable_qos(10),
-            )
-            .map_err(|e| anyhow::anyhow!("lifecycle service {fqn}/{service}: {e:?}"))
-        }
-        let events = ros2_client::Name::new(&fqn, "transition_event")
-            .map_err(|e| anyhow::anyhow!("{fqn}/transition_event: {e:?}"))?;
-        let events = advertise(
-            node,
-            &events,
-            ("lifecycle_msgs", "TransitionEvent"),
-            reliable_qos(10),
-        )?;
-        let services = LifecycleServices {
-            change_state: server(node, &fqn, "change_state", "ChangeState")?,
-            get_state: server(node, &fqn, "get_state", "GetState")?,
-            get_available_states: server(node, &fqn, "get_available_states", "GetAvailableStates")?,
-            get_available_transitions: server(
-                node,
-                &fqn,
-                "get_available_transitions",
-                "GetAvailableTransitions",
-            )?,
-            get_transition_graph: server(
-                node,
-                &fqn,
-                "get_transition_graph",
-                "GetAvailableTransitions",
-            )?,
-        };
-        Ok((services, events))
     }
 }
 

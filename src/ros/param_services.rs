@@ -14,6 +14,11 @@ use tokio::sync::mpsc;
 /// Parameters that only take effect at start.
 const READ_ONLY: &[&str] = &["models_dir", "model_config", "state_file", "autostart"];
 
+/// A parameter that takes effect at start only: a live set is refused.
+pub fn is_read_only(name: &str) -> bool {
+    READ_ONLY.contains(&name) || name.starts_with("topics.")
+}
+
 /// A change from the parameter services, applied by the loop between ticks.
 pub enum Change {
     /// A new active policy, and the `policy_path` it replaces (for a
@@ -83,7 +88,12 @@ pub fn declare(
     restoring: &Arc<AtomicBool>,
 ) -> NodeOptions {
     let cfg = shared.lock().expect("config lock").clone();
-    let mut options = NodeOptions::new().enable_rosout(true);
+    // The services are the node's own (`services`), in the middleware's
+    // request/reply mapping; the store, its validation and the parameter
+    // events stay ros2-client's.
+    let mut options = NodeOptions::new()
+        .enable_rosout(true)
+        .start_parameter_services(false);
     for (name, value) in cfg.flat() {
         options = options.declare_parameter(&name, to_param(&value));
     }
@@ -93,7 +103,7 @@ pub fn declare(
     options
         .parameter_validator(Box::new(move |name, value| {
             let started = is_running.load(Ordering::SeqCst);
-            if started && (READ_ONLY.contains(&name) || name.starts_with("topics.")) {
+            if started && is_read_only(name) {
                 return Err(format!(
                     "{name} is read at start only; restart the node to change it"
                 ));
