@@ -1,0 +1,348 @@
+"""The node among a real ROS 2, on the middleware RMW_IMPLEMENTATION names:
+rclpy publishers of the sensor and agenda messages and subscribers of the
+node's outputs, the ros2 CLI (topic, node, param, lifecycle, service), ros2
+run, ros2 launch and simulated time. Run by tests/ros2/run.sh, inside a
+network namespace, with the installation and this repository's packages
+sourced. Every check prints PASS or FAIL; the last line says whether all
+passed.
+
+    python3 tests/ros2/suite.py --models DIR --work DIR
+"""
+
+import argparse
+import hashlib
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import rclpy
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray
+from mini_decision_msgs.msg import ActionCommand, AgendaEvent, DecisionState, Touch
+from rcl_interfaces.msg import Log
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Illuminance
+from vision_msgs.msg import Detection2D, Detection2DArray, ObjectHypothesisWithPose
+
+RMW = os.environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+NODE = "/mini_decision"
+results = []
+
+
+def check(name, ok, detail=""):
+    results.append(bool(ok))
+    line = ("PASS " if ok else "FAIL ") + name
+    if detail and not ok:
+        line += ": " + detail.strip().replace("\n", " | ")[:600]
+    print(line, flush=True)
+    return ok
+
+
+def ros2(*args, timeout=30):
+    """A ros2 CLI command: (return code, stdout and stderr)."""
+    try:
+        p = subprocess.run(["ros2", *args], capture_output=True, text=True, timeout=timeout)
+        return p.returncode, p.stdout + p.stderr
+    except subprocess.TimeoutExpired as e:
+        return 124, "timed out after %ss: %s" % (timeout, (e.stdout or b"")[-300:])
+
+
+def eventually(args, want, seconds=30):
+    """Runs a ros2 command until `want(output)` holds: (ok, last output)."""
+    deadline = time.time() + seconds
+    out = ""
+    while time.time() < deadline:
+        rc, out = ros2(*args)
+        if rc == 0 and want(out):
+            return True, out
+        time.sleep(1)
+    return False, out
+
+
+def policy_id(path):
+    return hashlib.sha256(open(path, "rb").read()).hexdigest()[:12]
+
+
+class Peer:
+    """The rclpy side: publishes Mini's sensors and agenda, records what the
+    node publishes. Spun in a thread of its own."""
+
+    def __init__(self):
+        self.node = rclpy.create_node("suite_peer")
+        n = self.node
+        sensor = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
+        events = QoSProfile(depth=32, reliability=ReliabilityPolicy.RELIABLE)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.faces = n.create_publisher(Detection2DArray, "/mini/faces", sensor)
+        self.light = n.create_publisher(Illuminance, "/mini/light", sensor)
+        self.touch = n.create_publisher(Touch, "/mini/touch", events)
+        self.agenda = n.create_publisher(AgendaEvent, "/mini/agenda", events)
+        self.clock = n.create_publisher(Clock, "/clock", sensor)
+        self.lock = threading.Lock()
+        self.states, self.commands, self.logs, self.diagnostics = [], [], [], []
+        keep = lambda store: (lambda m: self._keep(store, m))
+        n.create_subscription(DecisionState, "/mini/decision/state", keep(self.states), 50)
+        n.create_subscription(ActionCommand, "/mini/decision/action", keep(self.commands), latched)
+        n.create_subscription(Log, "/rosout", keep(self.logs), 1000)
+        n.create_subscription(DiagnosticArray, "/diagnostics", keep(self.diagnostics), 10)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(n)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def _keep(self, store, m):
+        with self.lock:
+            store.append(m)
+
+    def wait(self, store, pred, seconds=20, since=0):
+        """The first message of `store` (from index `since`) for which `pred`
+        holds, or None."""
+        deadline = time.time() + seconds
+        while time.time() < deadline:
+            with self.lock:
+                hit = next((m for m in store[since:] if pred(m)), None)
+            if hit is not None:
+                return hit
+            time.sleep(0.05)
+        return None
+
+    def count(self, store):
+        with self.lock:
+            return len(store)
+
+    def publish_sensors(self, face_score=0.95, lux=400.0):
+        now = self.node.get_clock().now().to_msg()
+        faces = Detection2DArray()
+        faces.header.stamp, faces.header.frame_id = now, "camera"
+        if face_score is not None:
+            d = Detection2D()
+            d.header = faces.header
+            h = ObjectHypothesisWithPose()
+            h.hypothesis.class_id, h.hypothesis.score = "face", face_score
+            d.results.append(h)
+            faces.detections.append(d)
+        self.faces.publish(faces)
+        light = Illuminance()
+        light.header.stamp, light.header.frame_id = now, "light"
+        light.illuminance = lux
+        self.light.publish(light)
+
+
+def start(args, log, extra=()):
+    """`ros2 run mini_decision mini_decision_node` in a session of its own."""
+    cmd = ["ros2", "run", "mini_decision", "mini_decision_node", "--ros-args",
+           "-p", "models_dir:=%s" % args.models_copy,
+           "-p", "state_file:=%s" % os.path.join(args.work, "state-%s.json" % RMW), *extra]
+    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def stop(proc, sig=signal.SIGINT, seconds=10):
+    if proc.poll() is None:
+        os.killpg(proc.pid, sig)
+    try:
+        return proc.wait(seconds)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        return proc.wait()
+
+
+def graph_and_topics(peer):
+    ok, out = eventually(["node", "list"], lambda o: NODE in o.split())
+    check("ros2 node list shows %s" % NODE, ok, out)
+    rc, out = ros2("node", "info", NODE)
+    want = ["/mini/faces: vision_msgs/msg/Detection2DArray",
+            "/mini/touch: mini_decision_msgs/msg/Touch",
+            "/mini/decision/action: mini_decision_msgs/msg/ActionCommand",
+            "/diagnostics: diagnostic_msgs/msg/DiagnosticArray",
+            "/mini_decision/set_parameters: rcl_interfaces/srv/SetParameters",
+            "/mini_decision/change_state: lifecycle_msgs/srv/ChangeState"]
+    check("ros2 node info lists its topics and services", rc == 0 and all(w in out for w in want),
+          out)
+    ok, out = eventually(["topic", "list", "-t"], lambda o: all(t in o for t in [
+        "/mini/decision/state [mini_decision_msgs/msg/DecisionState]",
+        "/mini/light [sensor_msgs/msg/Illuminance]", "/rosout", "/parameter_events"]))
+    check("ros2 topic list -t", ok, out)
+    rc, out = ros2("topic", "info", "-v", "/mini/decision/action")
+    check("ros2 topic info -v: the command is latched, with a liveliness lease",
+          rc == 0 and "Publisher count: 1" in out and "TRANSIENT_LOCAL" in out
+          and "AUTOMATIC" in out, out)
+
+    for _ in range(20):
+        peer.publish_sensors()
+        time.sleep(0.1)
+    s = peer.wait(peer.states, lambda s: s.user > 0 and s.light > 0)
+    check("rclpy faces and light reach the node's state", s is not None,
+          "states seen: %d" % peer.count(peer.states))
+    ev = AgendaEvent(kind=AgendaEvent.KIND_REMINDER, priority=AgendaEvent.PRIORITY_HIGH,
+                     id="pills-1", text="take your pills")
+    ev.header.stamp = peer.node.get_clock().now().to_msg()
+    peer.agenda.publish(ev)
+    touch = Touch(sensor=Touch.SENSOR_BELLY, pressed=True)
+    touch.header.stamp = ev.header.stamp
+    peer.touch.publish(touch)
+    s = peer.wait(peer.states, lambda s: s.agenda_kind == AgendaEvent.KIND_REMINDER, seconds=10)
+    check("an rclpy AgendaEvent is pending in the state", s is not None)
+    deadline = time.time() + 30
+    served = None
+    while time.time() < deadline and served is None:
+        peer.publish_sensors()
+        served = peer.wait(peer.commands, lambda c: c.agenda_id == "pills-1", seconds=0.5)
+    check("the command that serves the reminder carries it",
+          served is not None and served.action == ActionCommand.ACTION_TELL_REMINDER
+          and served.agenda_text == "take your pills", repr(served))
+    rc, out = ros2("topic", "echo", "--once", "/mini/decision/state")
+    check("ros2 topic echo --once decodes the state", rc == 0 and "policy_id:" in out, out)
+    try:
+        p = subprocess.run(["timeout", "-s", "INT", "8", "ros2", "topic", "hz",
+                            "/mini/decision/state"], capture_output=True, text=True)
+        rates = [float(line.split()[-1]) for line in p.stdout.splitlines()
+                 if line.strip().startswith("average rate:")]
+    except ValueError:
+        rates = []
+    check("ros2 topic hz: the state at 2 Hz", rates and 1.6 <= rates[-1] <= 2.4,
+          "rates %r" % rates)
+    d = peer.wait(peer.diagnostics, lambda a: any("mini_decision" in st.name for st in a.status))
+    check("rclpy reads /diagnostics", d is not None)
+
+
+def parameters(args, peer):
+    ok, out = eventually(["param", "list", NODE], lambda o: "policy_path" in o)
+    check("ros2 param list", ok and "topics.faces" in out and "use_sim_time" in out, out)
+    rc, out = ros2("param", "get", NODE, "tick_period_s")
+    check("ros2 param get", rc == 0 and "Double value is: 0.5" in out, out)
+    rc, out = ros2("param", "describe", NODE, "models_dir")
+    check("ros2 param describe: models_dir is read-only",
+          rc == 0 and "read only: true" in out.lower(), out)
+    rc, out = ros2("param", "set", NODE, "policy_path", "missing.onnx")
+    check("ros2 param set refuses a missing policy with its reason",
+          "failed" in out.lower() and "missing.onnx" in out, out)
+    ddqn = policy_id(os.path.join(args.models_copy, "ddqn.onnx"))
+    since = peer.count(peer.logs)
+    rc, out = ros2("param", "set", NODE, "policy_path", "ddqn.onnx")
+    check("ros2 param set swaps a valid policy in", rc == 0 and "successful" in out, out)
+    s = peer.wait(peer.states, lambda s: s.policy_id == ddqn, seconds=10)
+    check("the next ticks run the new policy", s is not None)
+    log = peer.wait(peer.logs, lambda m: "policy swapped" in m.msg, since=since, seconds=10)
+    check("rclpy reads the swap on /rosout", log is not None and log.name == "mini_decision",
+          repr(log))
+    rc, out = ros2("param", "dump", NODE)
+    try:
+        dumped = yaml.safe_load(out)[NODE]["ros__parameters"]
+    except Exception as e:  # noqa: BLE001 - any parse failure is the finding
+        dumped = {"error": repr(e)}
+    check("ros2 param dump", rc == 0 and dumped.get("policy_path") == "ddqn.onnx", out[:400])
+    params = os.path.join(args.work, "load-%s.yaml" % RMW)
+    with open(params, "w") as f:
+        yaml.safe_dump({NODE: {"ros__parameters": {"tick_period_s": 0.25}}}, f)
+    rc, out = ros2("param", "load", NODE, params)
+    rc2, got = ros2("param", "get", NODE, "tick_period_s")
+    check("ros2 param load", rc == 0 and "Double value is: 0.25" in got, out + got)
+    ros2("param", "set", NODE, "tick_period_s", "0.5")
+
+
+def lifecycle(peer):
+    ok, out = eventually(["lifecycle", "nodes"], lambda o: NODE in o.split())
+    check("ros2 lifecycle nodes", ok, out)
+    rc, out = ros2("lifecycle", "get", NODE)
+    check("ros2 lifecycle get: active", rc == 0 and "active [3]" in out, out)
+    rc, out = ros2("lifecycle", "list", NODE)
+    check("ros2 lifecycle list", rc == 0 and "deactivate" in out, out)
+    since = peer.count(peer.commands)
+    rc, out = ros2("lifecycle", "set", NODE, "deactivate")
+    check("ros2 lifecycle set deactivate", rc == 0 and "successful" in out.lower(), out)
+    none = peer.wait(peer.commands, lambda c: c.action == ActionCommand.ACTION_NONE, since=since)
+    check("deactivate publishes ACTION_NONE", none is not None)
+    rc, out = ros2("lifecycle", "get", NODE)
+    check("ros2 lifecycle get: inactive", "inactive [2]" in out, out)
+    since = peer.count(peer.commands)
+    rc, out = ros2("lifecycle", "set", NODE, "activate")
+    cmd = peer.wait(peer.commands, lambda c: c.action != ActionCommand.ACTION_NONE, since=since)
+    check("activate commands again", rc == 0 and cmd is not None, out)
+    rc, out = ros2("service", "call", "%s/get_state" % NODE, "lifecycle_msgs/srv/GetState")
+    check("ros2 service call get_state", rc == 0 and "label='active'" in out, out)
+
+
+def shutdown(proc, peer):
+    since = peer.count(peer.commands)
+    rc, out = ros2("lifecycle", "set", NODE, "shutdown")
+    check("ros2 lifecycle set shutdown", rc == 0 and "successful" in out.lower(), out)
+    none = peer.wait(peer.commands, lambda c: c.action == ActionCommand.ACTION_NONE, since=since)
+    check("shutdown publishes ACTION_NONE", none is not None)
+    try:
+        code = proc.wait(10)
+    except subprocess.TimeoutExpired:
+        code = stop(proc)
+    check("shutdown ends the process, status 0", code == 0, "status %s" % code)
+
+
+def simulated_time(args, peer, log):
+    proc = start(args, log, ["-p", "use_sim_time:=true", "-r", "__node:=mini_sim"])
+    eventually(["node", "list"], lambda o: "/mini_sim" in o.split(), seconds=20)
+    since = peer.count(peer.states)
+    t0 = 1000 * 10**9  # simulated: far from the wall clock
+    for k in range(200):  # 10 s of ROS time, 0.05 s a step, at 5x
+        peer.clock.publish(Clock(clock=rclpy.time.Time(nanoseconds=t0 + k * 50_000_000).to_msg()))
+        time.sleep(0.01)
+    with peer.lock:
+        stamps = [s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in peer.states[since:]]
+    sim = [t for t in stamps if 1000 <= t <= 1010]
+    gaps = {round(b - a, 3) for a, b in zip(sim, sim[1:])}
+    check("use_sim_time: ticks every 0.5 s of /clock time", len(sim) >= 15 and gaps == {0.5},
+          "stamps %r" % sim[:8])
+    stop(proc)
+
+
+def launch(log):
+    proc = subprocess.Popen(["ros2", "launch", "mini_decision", "mini_decision.launch.py",
+                             "namespace:=/mini1", "faces_topic:=/camera/faces"],
+                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    ok, out = eventually(["node", "list"], lambda o: "/mini1/mini_decision" in o.split())
+    check("ros2 launch: the node in its namespace", ok, out)
+    ok, out = eventually(["topic", "list"], lambda o: "/mini1/mini/decision/action" in o.split()
+                         and "/camera/faces" in o.split())
+    check("ros2 launch: the namespace moves the topics, the remap applies", ok, out)
+    code = stop(proc)
+    check("ros2 launch stops on SIGINT", code == 0, "status %s" % code)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--models", required=True)
+    ap.add_argument("--work", required=True)
+    args = ap.parse_args()
+    args.models_copy = os.path.join(args.work, "models-%s" % RMW)
+    shutil.copytree(args.models, args.models_copy, dirs_exist_ok=True)
+    rclpy.init()
+    peer = Peer()
+    log_path = os.path.join(args.work, "node-%s.log" % RMW)
+    with open(log_path, "w") as log:
+        proc = start(args, log, ["-p", "tick_period_s:=0.5"])
+        try:
+            graph_and_topics(peer)
+            parameters(args, peer)
+            lifecycle(peer)
+            shutdown(proc, peer)
+            simulated_time(args, peer, log)
+            launch(log)
+        finally:
+            stop(proc)
+            ros2("daemon", "stop")
+    passed = all(results)
+    if not passed:
+        print("--- the node's log (last 40 lines)")
+        print("".join(open(log_path).readlines()[-40:]))
+    print("SUITE %s %s: %d of %d checks" % (RMW, "passed" if passed else "FAILED",
+                                            sum(results), len(results)), flush=True)
+    rclpy.shutdown()
+    sys.exit(0 if passed else 1)
+
+
+if __name__ == "__main__":
+    main()
