@@ -14,7 +14,7 @@ use super::distro;
 use super::lifecycle::{self, Lifecycle};
 use super::param_services::{self, Change, load_policy};
 use super::params::NodeConfig;
-use super::services::{self, LifecycleServices, ParameterServices};
+use super::services::{self, LifecycleRequest, LifecycleServices, ParameterServices, Replies};
 use super::state_file::{restore, save};
 use super::ticker::{SimTick, SimTicker, Ticker};
 use crate::bag::recorder::{Recorder, RecorderConfig};
@@ -211,6 +211,7 @@ pub async fn run(
     let (mapping, unknown_rmw) = services::mapping_for(opts.rmw_implementation.as_deref());
     let (lifecycle_sv, transition_events) = LifecycleServices::new(&mut node, mapping)?;
     let parameter_sv = ParameterServices::new(&mut node, mapping)?;
+    let replies = Replies::new(context.domain_participant(), &node);
 
     let mut lp = DecisionLoop::new(model, Box::new(policy), cfg.inputs(), Some(cfg.deadline()));
     lp.set_shadow(shadow.map(|s| Box::new(s) as Box<dyn ValuePolicy>));
@@ -300,23 +301,14 @@ pub async fn run(
         );
     }
     let sv = &lifecycle_sv;
-    let mut parameters = Box::pin(parameter_sv.serve(&node));
+    let mut lifecycle_requests = sv.requests();
+    let mut parameters = Box::pin(parameter_sv.serve(&node, &replies));
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
             () = &mut parameters => unreachable!("the parameter services answer for ever"),
-            Ok((id, req)) = sv.change_state.async_receive_request() => {
-                let success = match r.change_state(&req.transition) {
-                    Ok(()) => true,
-                    Err(why) => {
-                        (r.say)(LogLevel::Warn, &why);
-                        false
-                    }
-                };
-                let resp = lifecycle::ChangeStateResponse { success };
-                if let Err(e) = sv.change_state.send_response(id, resp) {
-                    tracing::warn!("change_state reply not sent: {e:?}");
-                }
+            Some(req) = lifecycle_requests.next() => {
+                r.answer_lifecycle(sv, &replies, req).await;
                 if r.life == Lifecycle::Finalized {
                     break;
                 }
@@ -332,28 +324,6 @@ pub async fn run(
                 if let Some(w) = distros.other(who, e.value()) {
                     (r.say)(LogLevel::Warn, &w);
                 }
-            }
-            Ok((id, _)) = sv.get_state.async_receive_request() => {
-                let resp = lifecycle::GetStateResponse { current_state: r.life.msg() };
-                let _ = sv.get_state.send_response(id, resp);
-            }
-            Ok((id, _)) = sv.get_available_states.async_receive_request() => {
-                let resp = lifecycle::GetAvailableStatesResponse {
-                    available_states: lifecycle::all_states(),
-                };
-                let _ = sv.get_available_states.send_response(id, resp);
-            }
-            Ok((id, _)) = sv.get_available_transitions.async_receive_request() => {
-                let resp = lifecycle::GetAvailableTransitionsResponse {
-                    available_transitions: lifecycle::available(r.life),
-                };
-                let _ = sv.get_available_transitions.send_response(id, resp);
-            }
-            Ok((id, _)) = sv.get_transition_graph.async_receive_request() => {
-                let resp = lifecycle::GetAvailableTransitionsResponse {
-                    available_transitions: lifecycle::graph(),
-                };
-                let _ = sv.get_transition_graph.send_response(id, resp);
             }
             Some(m) = faces_s.next() => r.receive(m.map(|(m, i)| (Input::Faces(m), i))),
             Some(m) = light_s.next() => r.receive(m.map(|(m, i)| (Input::Light(m), i))),
@@ -748,6 +718,64 @@ impl Running<'_> {
 
     /// A lifecycle transition asked for by `ros2 lifecycle set` (or by
     /// autostart): its callback, then the two transition events.
+    /// Answers a request to the lifecycle services.
+    async fn answer_lifecycle(
+        &mut self,
+        sv: &LifecycleServices,
+        replies: &Replies,
+        req: LifecycleRequest,
+    ) {
+        use lifecycle::*;
+        match req {
+            LifecycleRequest::ChangeState(id, transition) => {
+                let success = match self.change_state(&transition) {
+                    Ok(()) => true,
+                    Err(why) => {
+                        (self.say)(LogLevel::Warn, &why);
+                        false
+                    }
+                };
+                let answer = ChangeStateResponse { success };
+                replies
+                    .send(&sv.change_state, "change_state", id, answer)
+                    .await;
+            }
+            LifecycleRequest::GetState(id) => {
+                let answer = GetStateResponse {
+                    current_state: self.life.msg(),
+                };
+                replies.send(&sv.get_state, "get_state", id, answer).await;
+            }
+            LifecycleRequest::AvailableStates(id) => {
+                let answer = GetAvailableStatesResponse {
+                    available_states: all_states(),
+                };
+                let server = &sv.get_available_states;
+                replies
+                    .send(server, "get_available_states", id, answer)
+                    .await;
+            }
+            LifecycleRequest::AvailableTransitions(id) => {
+                let answer = GetAvailableTransitionsResponse {
+                    available_transitions: available(self.life),
+                };
+                let server = &sv.get_available_transitions;
+                replies
+                    .send(server, "get_available_transitions", id, answer)
+                    .await;
+            }
+            LifecycleRequest::TransitionGraph(id) => {
+                let answer = GetAvailableTransitionsResponse {
+                    available_transitions: graph(),
+                };
+                let server = &sv.get_transition_graph;
+                replies
+                    .send(server, "get_transition_graph", id, answer)
+                    .await;
+            }
+        }
+    }
+
     fn change_state(&mut self, asked: &lifecycle::Transition) -> Result<(), String> {
         let step = lifecycle::step(self.life, asked)?;
         let now = self.now().max(0) as u64;

@@ -12,10 +12,13 @@ use super::dds::reliable_qos;
 use super::lifecycle;
 use super::param_services::is_read_only;
 use anyhow::Result;
+use futures::stream::{LocalBoxStream, Stream, StreamExt};
+use ros2_client::dds::rustdds::DomainParticipant;
 use ros2_client::parameters::{ParameterDescriptor, raw};
 use ros2_client::rcl_interfaces as rcl;
 use ros2_client::service::{Server, ServiceMapping};
-use ros2_client::{Message, Node, ParameterValue, Publisher};
+use ros2_client::{Message, Node, ParameterValue, Publisher, RmwRequestId};
+use std::time::Duration;
 
 /// The mapping for `RMW_IMPLEMENTATION` (unset: ROS 2's default, Fast DDS),
 /// and a warning for a middleware the node does not know.
@@ -101,47 +104,105 @@ impl ParameterServices {
     /// Answers requests for ever (the caller drops the future to stop).
     /// A set runs the node's validator and set action, so a policy swap is
     /// loaded here, between ticks.
-    pub async fn serve(&self, node: &Node) {
+    pub async fn serve(&self, node: &Node, replies: &Replies) {
+        // Each stream lives as long as the loop: a receive future made
+        // afresh in every select! can lose the wake-up of a request that
+        // came while another branch ran.
+        let mut list = std::pin::pin!(self.list.receive_request_stream());
+        let mut get = std::pin::pin!(self.get.receive_request_stream());
+        let mut get_types = std::pin::pin!(self.get_types.receive_request_stream());
+        let mut describe_s = std::pin::pin!(self.describe.receive_request_stream());
+        let mut set = std::pin::pin!(self.set.receive_request_stream());
+        let mut set_atomically_s = std::pin::pin!(self.set_atomically.receive_request_stream());
         loop {
             tokio::select! {
-                Ok((id, q)) = self.list.async_receive_request() => {
-                    let result = list(&node.list_parameters(), &q.prefixes, q.depth);
-                    reply(&self.list, id, rcl::ListParametersResponse { result });
+                Some(Ok((id, q))) = list.next() => {
+                    let result = list_names(&node.list_parameters(), &q.prefixes, q.depth);
+                    let answer = rcl::ListParametersResponse { result };
+                    replies.send(&self.list, "list_parameters", id, answer).await;
                 }
-                Ok((id, q)) = self.get.async_receive_request() => {
+                Some(Ok((id, q))) = get.next() => {
                     let values = q.names.iter().map(|n| raw_value(node, n)).collect();
-                    reply(&self.get, id, rcl::GetParametersResponse { values });
+                    let answer = rcl::GetParametersResponse { values };
+                    replies.send(&self.get, "get_parameters", id, answer).await;
                 }
-                Ok((id, q)) = self.get_types.async_receive_request() => {
+                Some(Ok((id, q))) = get_types.next() => {
                     let values = q.names.iter().map(|n| raw_value(node, n).ptype).collect();
-                    reply(&self.get_types, id, rcl::GetParameterTypesResponse { values });
+                    let answer = rcl::GetParameterTypesResponse { values };
+                    replies.send(&self.get_types, "get_parameter_types", id, answer).await;
                 }
-                Ok((id, q)) = self.describe.async_receive_request() => {
+                Some(Ok((id, q))) = describe_s.next() => {
                     let values = q.names.iter().map(|n| describe(node, n)).collect();
-                    reply(&self.describe, id, rcl::DescribeParametersResponse { values });
+                    let answer = rcl::DescribeParametersResponse { values };
+                    replies.send(&self.describe, "describe_parameters", id, answer).await;
                 }
-                Ok((id, q)) = self.set.async_receive_request() => {
-                    let results = q.parameter.into_iter().map(|p| {
-                        result(node.set_parameter(&p.name, p.value.into()))
-                    }).collect();
-                    reply(&self.set, id, rcl::SetParametersResponse { results });
+                Some(Ok((id, q))) = set.next() => {
+                    let results = q
+                        .parameter
+                        .into_iter()
+                        .map(|p| result(node.set_parameter(&p.name, p.value.into())))
+                        .collect();
+                    let answer = rcl::SetParametersResponse { results };
+                    replies.send(&self.set, "set_parameters", id, answer).await;
                 }
-                Ok((id, q)) = self.set_atomically.async_receive_request() => {
+                Some(Ok((id, q))) = set_atomically_s.next() => {
                     let result = result(set_atomically(node, q.parameter));
-                    reply(&self.set_atomically, id, rcl::SetParametersAtomicallyResponse { result });
+                    let answer = rcl::SetParametersAtomicallyResponse { result };
+                    replies.send(&self.set_atomically, "set_parameters_atomically", id, answer).await;
                 }
+                else => break,
             }
         }
     }
 }
 
-fn reply<Q: Message + 'static, A: Message + 'static>(
-    server: &Server<Q, A>,
-    id: ros2_client::RmwRequestId,
-    answer: A,
-) {
-    if let Err(e) = server.send_response(id, answer) {
-        tracing::warn!("parameter service reply not sent: {e:?}");
+/// Sends the replies of the node's services. A client's response reader
+/// can be discovered a little after its request arrives, and a reply sent
+/// before then is lost (the topic is volatile): `ros2 lifecycle get` would
+/// wait for ever. So a reply waits, at most [`Replies::WAIT`], until that
+/// reader is known, as rmw_fastrtps_cpp's and rmw_cyclonedds_cpp's servers
+/// do.
+pub struct Replies {
+    participant: DomainParticipant,
+    /// The node's fully qualified name.
+    fqn: String,
+}
+
+impl Replies {
+    pub const WAIT: Duration = Duration::from_millis(500);
+
+    pub fn new(participant: DomainParticipant, node: &Node) -> Self {
+        Replies {
+            participant,
+            fqn: node.fully_qualified_name(),
+        }
+    }
+
+    /// Answers request `id` of `~/service`.
+    pub async fn send<Q: Message + 'static, A: Message + 'static>(
+        &self,
+        server: &Server<Q, A>,
+        service: &str,
+        id: RmwRequestId,
+        answer: A,
+    ) {
+        let topic = format!("rr{}/{service}Reply", self.fqn);
+        // The client's participant: its GUID prefix's first 8 bytes are in
+        // the request id of every mapping.
+        let client = &id.writer_gid.as_bytes()[..8];
+        let known = || {
+            self.participant.discovered_readers().iter().any(|r| {
+                r.subscription_topic_data.topic_name == topic
+                    && r.reader_proxy.remote_reader_guid.to_bytes()[..8] == *client
+            })
+        };
+        let deadline = tokio::time::Instant::now() + Self::WAIT;
+        while !known() && tokio::time::Instant::now() < deadline {
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+        if let Err(e) = server.send_response(id, answer) {
+            tracing::warn!("{}/{service} reply not sent: {e:?}", self.fqn);
+        }
     }
 }
 
@@ -202,7 +263,7 @@ fn set_atomically(node: &Node, params: Vec<raw::Parameter>) -> Result<(), String
 /// prefix, or under it with fewer than `depth` separators after the prefix
 /// (the first one counted). `prefixes` of the answer
 /// are the distinct namespaces of the names listed.
-pub fn list(names: &[String], prefixes: &[String], depth: u64) -> rcl::ListParametersResult {
+pub fn list_names(names: &[String], prefixes: &[String], depth: u64) -> rcl::ListParametersResult {
     let levels = |s: &str| s.matches('.').count() as u64;
     let within = |s: &str| depth == 0 || levels(s) < depth;
     let mut out = rcl::ListParametersResult {
@@ -231,6 +292,15 @@ pub fn list(names: &[String], prefixes: &[String], depth: u64) -> rcl::ListParam
         }
     }
     out
+}
+
+/// A request to the lifecycle services.
+pub enum LifecycleRequest {
+    ChangeState(RmwRequestId, lifecycle::Transition),
+    GetState(RmwRequestId),
+    AvailableStates(RmwRequestId),
+    AvailableTransitions(RmwRequestId),
+    TransitionGraph(RmwRequestId),
 }
 
 /// The `lifecycle_msgs` services of the node, and `~/transition_event`.
@@ -279,6 +349,30 @@ impl LifecycleServices {
         };
         Ok((services, events))
     }
+
+    /// Every request to the five services, as one stream (made once: see
+    /// [`ParameterServices::serve`]). Undecodable requests are dropped.
+    pub fn requests(&self) -> impl Stream<Item = LifecycleRequest> + Unpin + '_ {
+        use LifecycleRequest as R;
+        fn each<'a, Q: Message + 'static, A: Message + 'static>(
+            server: &'a Server<Q, A>,
+            make: impl Fn(RmwRequestId, Q) -> LifecycleRequest + 'a,
+        ) -> LocalBoxStream<'a, LifecycleRequest> {
+            server
+                .receive_request_stream()
+                .filter_map(move |r| std::future::ready(r.ok().map(|(id, q)| make(id, q))))
+                .boxed_local()
+        }
+        futures::stream::select_all([
+            each(&self.change_state, |id, q| R::ChangeState(id, q.transition)),
+            each(&self.get_state, |id, _| R::GetState(id)),
+            each(&self.get_available_states, |id, _| R::AvailableStates(id)),
+            each(&self.get_available_transitions, |id, _| {
+                R::AvailableTransitions(id)
+            }),
+            each(&self.get_transition_graph, |id, _| R::TransitionGraph(id)),
+        ])
+    }
 }
 
 #[cfg(test)]
@@ -309,21 +403,24 @@ mod tests {
         let names: Vec<String> = ["a", "topics.faces", "topics.light", "x.y.z"]
             .map(String::from)
             .into();
-        let all = list(&names, &[], 0);
+        let all = list_names(&names, &[], 0);
         assert_eq!(all.names, names);
         assert_eq!(all.prefixes, ["topics", "x.y"]);
-        assert_eq!(list(&names, &[], 1).names, ["a"]);
+        assert_eq!(list_names(&names, &[], 1).names, ["a"]);
         assert_eq!(
             list(&names, &[], 2).names,
             ["a", "topics.faces", "topics.light"]
         );
-        let topics = list(&names, &["topics".into()], 0);
+        let topics = list_names(&names, &["topics".into()], 0);
         assert_eq!(topics.names, ["topics.faces", "topics.light"]);
         assert_eq!(
             list(&names, &["topics".into()], 1).names,
             Vec::<String>::new()
         );
-        assert_eq!(list(&names, &["x".into()], 2).names, Vec::<String>::new());
-        assert_eq!(list(&names, &["x".into()], 3).names, ["x.y.z"]);
+        assert_eq!(
+            list_names(&names, &["x".into()], 2).names,
+            Vec::<String>::new()
+        );
+        assert_eq!(list_names(&names, &["x".into()], 3).names, ["x.y.z"]);
     }
 }

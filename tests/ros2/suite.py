@@ -340,6 +340,9 @@ def main():
         print("".join(open(log_path).readlines()[-40:]))
     print("SUITE %s %s: %d of %d checks" % (RMW, "passed" if passed else "FAILED",
                                             sum(results), len(results)), flush=True)
+    peer.executor.shutdown()
+    peer.thread.join(5)
+    peer.node.destroy_node()
     rclpy.shutdown()
     sys.exit(0 if passed else 1)
 
