@@ -408,13 +408,13 @@ mod tests {
         assert_eq!(all.prefixes, ["topics", "x.y"]);
         assert_eq!(list_names(&names, &[], 1).names, ["a"]);
         assert_eq!(
-            list(&names, &[], 2).names,
+            list_names(&names, &[], 2).names,
             ["a", "topics.faces", "topics.light"]
         );
         let topics = list_names(&names, &["topics".into()], 0);
         assert_eq!(topics.names, ["topics.faces", "topics.light"]);
         assert_eq!(
-            list(&names, &["topics".into()], 1).names,
+            list_names(&names, &["topics".into()], 1).names,
             Vec::<String>::new()
         );
         assert_eq!(
