@@ -50,10 +50,21 @@ async fn signalled() {
 pub fn run(args: &NodeArgs, ros_args: &[String]) -> Result<()> {
     let ros = RosArgs::parse(ros_args, NODE_NAME)?;
     // Logs go to stderr (and, from the node, to /rosout); RUST_LOG or
-    // `--ros-args --log-level` set the level. RustDDS is noisy below warn.
+    // `--ros-args --log-level` set the level. Quiet by default, on what no
+    // user can act on: RustDDS below warn; its warnings on each datagram
+    // over 1500 bytes (IP fragments them; a node with services sends such
+    // discovery data) and on each one shorter than an RTPS header (Cyclone
+    // DDS sends one as a participant closes: every `ros2` command);
+    // ros2-client's copy of each /rosout line (logged here already); the CDR
+    // decoder's warning when a peer's discovery data is tried in the other
+    // distribution's layout (`distro.rs` reads both).
     let level = ros.log_level.clone().unwrap_or_else(|| "info".into());
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
-        tracing_subscriber::EnvFilter::new(format!("{level},rustdds=warn,ros2_client=warn"))
+        tracing_subscriber::EnvFilter::new(format!(
+            "{level},rustdds=warn,rustdds::network::udp_sender=error,\
+             rustdds::rtps::message_receiver=error,ros2_client=warn,ros2_client::rosout=off,\
+             cdr_encoding=error"
+        ))
     });
     // Colour only on a terminal: journald and log files get plain text.
     let _ = tracing_subscriber::fmt()

@@ -53,6 +53,16 @@ set +eu
 # shellcheck disable=SC1091
 . "$work/install/setup.bash"
 set -eu
+# The node built for another distribution, to see it say why it is not seen.
+case "$ROS_DISTRO" in
+  humble) other_features=() ;;                            # the default: jazzy
+  *) other_features=(--no-default-features --features humble) ;;
+esac
+# (The install tree holds its own copy of this distribution's binary.)
+(cd "$root" && cargo build --quiet --bin mini-decision --target-dir "$root/target" \
+  "${other_features[@]}") || { echo "the other distribution's build failed"; exit 1; }
+other_bin="$work/mini-decision-other-distro"
+cp "$root/target/debug/mini-decision" "$other_bin"
 
 version() { # a package's version from its package.xml, or from Debian
   ros2 pkg xml "$1" --tag version 2>/dev/null | head -1 ||
@@ -60,6 +70,7 @@ version() { # a package's version from its package.xml, or from Debian
 }
 {
   echo "# tests/ros2/run.sh, $(date -u +%Y-%m-%dT%H:%MZ), $(uname -sm)"
+  [ -n "${MINI_ROS2_ORIGIN:-}" ] && echo "ROS 2: $MINI_ROS2_ORIGIN"
   echo "ROS_DISTRO=$ROS_DISTRO; python $(python3 -c 'import sys; print(sys.version.split()[0])')"
   for p in rclpy ros2cli launch_ros rmw_fastrtps_cpp rmw_cyclonedds_cpp; do
     echo "$p $(version "$p" none)"
@@ -72,12 +83,13 @@ cat "$work/header.txt"
 status=0
 : >"$work/results.txt"
 for rmw in ${rmws//,/ }; do
-  echo "== $rmw"
+  echo "== $rmw" | tee -a "$work/results.txt"
   # A network namespace of its own: only its loopback, with multicast for
   # discovery; no ros2 daemon or peer of another run is reachable.
   unshare -n env RMW_IMPLEMENTATION="$rmw" ROS_DOMAIN_ID=7 bash -c '
     ip link set lo up && ip link set lo multicast on &&
-    python3 "$1/tests/ros2/suite.py" --models "$1/models" --work "$2"' _ "$root" "$work" \
+    python3 "$1/tests/ros2/suite.py" --models "$1/models" --work "$2" --other-bin "$3"' \
+    _ "$root" "$work" "$other_bin" \
     2>&1 | tee -a "$work/results.txt" || status=1
   grep -q "^SUITE $rmw passed" "$work/results.txt" || status=1
 done

@@ -1,7 +1,7 @@
 """The node among a real ROS 2, on the middleware RMW_IMPLEMENTATION names:
 rclpy publishers of the sensor and agenda messages and subscribers of the
 node's outputs, the ros2 CLI (topic, node, param, lifecycle, service), ros2
-run, ros2 launch and simulated time. Run by tests/ros2/run.sh, inside a
+run, ros2 launch, simulated time, and a build for another distribution. Run by tests/ros2/run.sh, inside a
 network namespace, with the installation and this repository's packages
 sourced. Every check prints PASS or FAIL; the last line says whether all
 passed.
@@ -312,10 +312,38 @@ def launch(log):
     check("ros2 launch stops on SIGINT", code == 0, "status %s" % code)
 
 
+def other_distribution(args):
+    """The node built for another distribution than the peers': it says so
+    in its log (ros2 node list cannot show it)."""
+    if not args.other_bin:
+        print("SKIP a build for another distribution: run.sh built none", flush=True)
+        return
+    log_path = os.path.join(args.work, "other-%s.log" % RMW)
+    with open(log_path, "w") as log:
+        proc = subprocess.Popen([args.other_bin, "node", "--ros-args", "-r", "__node:=mini_other",
+                                 "-p", "state_file:=%s" % os.path.join(args.work, "other.json")],
+                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        deadline, said = time.time() + 20, False
+        while time.time() < deadline and not said:
+            time.sleep(0.5)
+            said = "speak ROS 2" in open(log_path).read()
+        stop(proc)
+    text = open(log_path).read()
+    check("a build for another distribution names the peers it cannot reach", said,
+          text[-600:])
+
+
+def quiet_log(log_path):
+    """No DDS library warnings in the node's log (it ran beside real peers)."""
+    noisy = [line for line in open(log_path) if " WARN rustdds" in line or "WARN cdr_" in line]
+    check("the node's log has no RustDDS warnings", not noisy, "".join(noisy[:3]))
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--models", required=True)
     ap.add_argument("--work", required=True)
+    ap.add_argument("--other-bin", help="the node built for another ROS 2 distribution")
     args = ap.parse_args()
     args.models_copy = os.path.join(args.work, "models-%s" % RMW)
     shutil.copytree(args.models, args.models_copy, dirs_exist_ok=True)
@@ -331,9 +359,11 @@ def main():
             shutdown(proc, peer)
             simulated_time(args, peer, log)
             launch(log)
+            other_distribution(args)
         finally:
             stop(proc)
             ros2("daemon", "stop")
+    quiet_log(log_path)
     passed = all(results)
     if not passed:
         print("--- the node's log (last 40 lines)")
