@@ -12,9 +12,9 @@ use super::dds::{
 use super::diagnostics::{Gaps, Latencies, diagnostics};
 use super::distro;
 use super::lifecycle::{self, Lifecycle};
-use super::param_services::{self, Change, load_policy};
+use super::param_services::{self, Change};
 use super::params::NodeConfig;
-use super::services::{self, LifecycleRequest, LifecycleServices, ParameterServices, Replies};
+use super::services::{self, LifecycleServices, ParameterServices, Replies};
 use super::state_file::{restore, save};
 use super::ticker::{SimTick, SimTicker, Ticker};
 use crate::bag::recorder::{Recorder, RecorderConfig};
@@ -22,7 +22,6 @@ use crate::clock::wall_ns;
 use crate::decision::{DecisionLoop, Input, TickOutput, ValuePolicy};
 use crate::model::{Model, ModelConfig};
 use crate::msg::{self, Topics};
-use crate::policy::onnx::OnnxPolicy;
 use anyhow::Result;
 use futures::StreamExt;
 use ros2_client::log::LogLevel;
@@ -34,6 +33,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
+
+mod policies;
+mod transitions;
+
+use policies::{Probation, load_policies};
 
 pub const NODE_NAME: &str = "mini_decision";
 
@@ -281,6 +285,7 @@ pub async fn run(
         status_line: opts.status_line,
         say: &say,
         last_diag: Instant::now(),
+        safe_sent: None,
         gaps: Gaps::default(),
         latencies: Latencies::default(),
         summary: RunSummary::default(),
@@ -347,15 +352,26 @@ pub async fn run(
             },
         }
     }
-    // The safe command was just published: give DDS time to deliver it (a
-    // lost packet is repaired after a heartbeat) before the participant
-    // closes. A signal must end the node within a second; a shutdown
-    // transition has no such hurry.
-    let linger = if r.life == Lifecycle::Finalized {
-        Duration::from_secs(1)
+    if r.life == Lifecycle::Active {
+        r.stand_down(); // a signal: the same safe command as a shutdown
+    }
+    // The safe command goes out a second time before the participant
+    // closes: a first sample lost on the wire was at times never repaired
+    // in time (the lifecycle test lost it in 3 runs of 5 on a loaded 2-core
+    // machine, even with 2 s to go; 0 in 16 with the second write). Then
+    // DDS gets time to deliver it. A signal must end the node within a
+    // second; a shutdown transition has no such hurry.
+    let (resend, linger) = if r.life == Lifecycle::Finalized {
+        (Duration::from_millis(500), Duration::from_secs(1))
     } else {
-        Duration::from_millis(250)
+        (Duration::from_millis(100), Duration::from_millis(250))
     };
+    if let Some(none) = r.safe_sent.take() {
+        tokio::time::sleep(resend).await;
+        if let Err(e) = r.out.action.publish(none) {
+            tracing::warn!("safe command not published: {e:?}");
+        }
+    }
     let summary = r.finish();
     drop(parameters);
     tokio::time::sleep(linger).await;
@@ -365,57 +381,6 @@ pub async fn run(
     // Half a second, so that the node is gone within a second of a signal.
     let _ = tokio::time::timeout(Duration::from_millis(500), spin).await;
     Ok(summary)
-}
-
-/// The policies a configuration names, loaded and validated.
-struct Loaded {
-    policy: OnnxPolicy,
-    shadow: Option<OnnxPolicy>,
-    policy_refused: Option<String>,
-    shadow_refused: Option<String>,
-}
-
-/// Loads the policies `cfg` names, at `when` (start, configure). A refused
-/// file leaves the embedded policy (or no shadow), its path is cleared in
-/// `cfg`, and the reason is returned; only the embedded policy failing is
-/// an error.
-fn load_policies(cfg: &mut NodeConfig, when: &str) -> Result<Loaded> {
-    let mut policy_refused = None;
-    let policy = match load_policy(cfg, &cfg.policy_path) {
-        Ok(p) => p,
-        Err(e) if !cfg.policy_path.is_empty() => {
-            policy_refused = Some(format!(
-                "policy_path {} refused at {when}: {e:#}; deciding with the embedded policy \
-                 until a valid policy_path is set",
-                cfg.policy_path
-            ));
-            cfg.policy_path.clear();
-            load_policy(cfg, "")?
-        }
-        Err(e) => return Err(e),
-    };
-    let mut shadow_refused = None;
-    let shadow = if cfg.shadow_policy_path.is_empty() {
-        None
-    } else {
-        match load_policy(cfg, &cfg.shadow_policy_path) {
-            Ok(p) => Some(p),
-            Err(e) => {
-                shadow_refused = Some(format!(
-                    "shadow_policy_path {} refused at {when}: {e:#}; running without a shadow",
-                    cfg.shadow_policy_path
-                ));
-                cfg.shadow_policy_path.clear();
-                None
-            }
-        }
-    };
-    Ok(Loaded {
-        policy,
-        shadow,
-        policy_refused,
-        shadow_refused,
-    })
 }
 
 /// A participant's GUID prefix.
@@ -457,6 +422,8 @@ struct Running<'a> {
     status_line: bool,
     say: &'a dyn Fn(LogLevel, &str),
     last_diag: Instant,
+    /// The safe command stand_down sent, while the node does not command.
+    safe_sent: Option<msg::ActionCommand>,
     gaps: Gaps,
     latencies: Latencies,
     summary: RunSummary,
@@ -591,60 +558,6 @@ impl Running<'_> {
     }
 
     /// Applies a change from the parameter services, between ticks.
-    fn apply(&mut self, change: Change) {
-        let (lp, live, say) = (&mut self.lp, &mut self.live, self.say);
-        match change {
-            Change::Policy {
-                policy,
-                previous_path,
-            } => {
-                let (new_id, old) = (policy.id().to_string(), lp.set_policy(policy));
-                say(
-                    LogLevel::Info,
-                    &format!("policy swapped: {} -> {new_id}", old.id()),
-                );
-                self.alarm = None;
-                let cfg = self.shared.lock().expect("config lock").clone();
-                let ticks = (cfg.policy_probation_s / cfg.tick_period_s).ceil() as u64;
-                self.probation = (ticks > 0).then(|| Probation {
-                    previous: old,
-                    previous_path,
-                    ticks_left: ticks,
-                    ticks: 0,
-                    fallbacks: 0,
-                    max_rate: cfg.policy_max_fallback_rate,
-                });
-                super::memory::release_freed();
-            }
-            Change::Shadow(p) => {
-                let id = p
-                    .as_ref()
-                    .map_or("none".to_string(), |p| p.id().to_string());
-                lp.set_shadow(p.map(|p| p as Box<dyn ValuePolicy>));
-                say(LogLevel::Info, &format!("shadow policy: {id}"));
-                super::memory::release_freed();
-            }
-            Change::Config => {
-                let cfg = self.shared.lock().expect("config lock").clone();
-                lp.inputs.set_config(cfg.inputs());
-                lp.set_deadline(Some(cfg.deadline()));
-                live.diag_every = Duration::from_secs_f64(cfg.diagnostics_period_s);
-                live.save_every = cfg.save_every_ticks as u64;
-                if let Some(sim) = self.sim_time.as_mut() {
-                    if cfg.tick_period() != sim.period() {
-                        sim.set_period(cfg.tick_period());
-                    }
-                } else if cfg.tick_period() != live.ticker.period() {
-                    // The next tick one new period from now: not at once,
-                    // which would run two ticks back to back when the change
-                    // is applied at the start of a tick.
-                    let next = tokio::time::Instant::now() + cfg.tick_period();
-                    live.ticker = Ticker::starting(next, cfg.tick_period());
-                }
-            }
-        }
-    }
-
     /// `use_sim_time` is read at start: a live change (which ros2-client's
     /// parameter store takes without asking the node) is put back.
     fn hold_sim_time_mode(&mut self) {
@@ -666,199 +579,10 @@ impl Running<'_> {
         );
     }
 
-    /// Counts a tick of the policy on probation; puts the previous policy
-    /// back when too many of its ticks fell back.
-    fn judge_probation(&mut self, fallback: bool) {
-        let Some(p) = self.probation.as_mut() else {
-            return;
-        };
-        p.ticks += 1;
-        p.fallbacks += u64::from(fallback);
-        p.ticks_left = p.ticks_left.saturating_sub(1);
-        let faulting =
-            p.ticks >= Probation::MIN_TICKS && p.fallbacks as f64 > p.max_rate * p.ticks as f64;
-        if !faulting {
-            if p.ticks_left == 0 {
-                self.probation = None; // passed: the previous policy goes
-                super::memory::release_freed();
-            }
-            return;
-        }
-        let p = self.probation.take().expect("on probation");
-        let faulty = self.lp.set_policy(p.previous);
-        let why = format!(
-            "policy {} rolled back to {} ({}): {} of its first {} ticks fell back to the \
-             heuristic, more than policy_max_fallback_rate {}",
-            faulty.id(),
-            self.lp.policy_id(),
-            if p.previous_path.is_empty() {
-                "the embedded policy"
-            } else {
-                &p.previous_path
-            },
-            p.fallbacks,
-            p.ticks,
-            p.max_rate
-        );
-        // The parameter names the policy that decides again.
-        self.restoring.store(true, Ordering::SeqCst);
-        let put_back = self.node.set_parameter(
-            "policy_path",
-            ros2_client::ParameterValue::String(p.previous_path.clone()),
-        );
-        self.restoring.store(false, Ordering::SeqCst);
-        if let Err(e) = put_back {
-            tracing::warn!("policy_path not put back to {}: {e}", p.previous_path);
-        }
-        (self.say)(LogLevel::Error, &why);
-        self.alarm = Some(why);
-        drop(faulty);
-        super::memory::release_freed();
-    }
-
-    /// A lifecycle transition asked for by `ros2 lifecycle set` (or by
-    /// autostart): its callback, then the two transition events.
-    /// Answers a request to the lifecycle services.
-    async fn answer_lifecycle(
-        &mut self,
-        sv: &LifecycleServices,
-        replies: &Replies,
-        req: LifecycleRequest,
-    ) {
-        use lifecycle::*;
-        match req {
-            LifecycleRequest::ChangeState(id, transition) => {
-                let success = match self.change_state(&transition) {
-                    Ok(()) => true,
-                    Err(why) => {
-                        (self.say)(LogLevel::Warn, &why);
-                        false
-                    }
-                };
-                let answer = ChangeStateResponse { success };
-                replies
-                    .send(&sv.change_state, "change_state", id, answer)
-                    .await;
-            }
-            LifecycleRequest::GetState(id) => {
-                let answer = GetStateResponse {
-                    current_state: self.life.msg(),
-                };
-                replies.send(&sv.get_state, "get_state", id, answer).await;
-            }
-            LifecycleRequest::AvailableStates(id) => {
-                let answer = GetAvailableStatesResponse {
-                    available_states: all_states(),
-                };
-                let server = &sv.get_available_states;
-                replies
-                    .send(server, "get_available_states", id, answer)
-                    .await;
-            }
-            LifecycleRequest::AvailableTransitions(id) => {
-                let answer = GetAvailableTransitionsResponse {
-                    available_transitions: available(self.life),
-                };
-                let server = &sv.get_available_transitions;
-                replies
-                    .send(server, "get_available_transitions", id, answer)
-                    .await;
-            }
-            LifecycleRequest::TransitionGraph(id) => {
-                let answer = GetAvailableTransitionsResponse {
-                    available_transitions: graph(),
-                };
-                let server = &sv.get_transition_graph;
-                replies
-                    .send(server, "get_transition_graph", id, answer)
-                    .await;
-            }
-        }
-    }
-
-    fn change_state(&mut self, asked: &lifecycle::Transition) -> Result<(), String> {
-        let step = lifecycle::step(self.life, asked)?;
-        let now = self.now().max(0) as u64;
-        let [into, out] = lifecycle::events(&step, now);
-        self.life = step.via;
-        let _ = self.transition_events.publish(into);
-        match step.via {
-            Lifecycle::Configuring => self.on_configure(),
-            Lifecycle::Activating => {
-                // The schedule starts now, and the first tick commands.
-                self.live.ticker = Ticker::new(self.live.ticker.period());
-                if let Some(sim) = self.sim_time.as_mut() {
-                    sim.restart();
-                }
-                self.lp.command_again();
-            }
-            Lifecycle::Deactivating => self.stand_down(),
-            Lifecycle::ShuttingDown if step.from == Lifecycle::Active => self.stand_down(),
-            _ => save(&self.lp, &self.state_path, &self.model_hash, &self.say),
-        }
-        self.life = step.to;
-        let _ = self.transition_events.publish(out);
-        (self.say)(
-            LogLevel::Info,
-            &format!("lifecycle: {} -> {}", step.from.label(), step.to.label()),
-        );
-        Ok(())
-    }
-
-    /// configure: loads and validates the policies `policy_path` and
-    /// `shadow_policy_path` name (the ones loaded at start, the first
-    /// time). A refused file leaves the embedded policy (or no shadow).
-    fn on_configure(&mut self) {
-        if std::mem::take(&mut self.loaded_at_start) {
-            return;
-        }
-        // A copy: the parameters keep naming the files asked for.
-        let mut cfg = self.shared.lock().expect("config lock").clone();
-        let (refused, shadow) = match load_policies(&mut cfg, "configure") {
-            Ok(l) => {
-                drop(self.lp.set_policy(Box::new(l.policy)));
-                let refused = [l.policy_refused, l.shadow_refused];
-                (refused.into_iter().flatten().collect(), l.shadow)
-            }
-            Err(e) => (vec![format!("the embedded policy: {e:#}")], None),
-        };
-        self.lp
-            .set_shadow(shadow.map(|s| Box::new(s) as Box<dyn ValuePolicy>));
-        self.probation = None;
-        self.alarm = refused.first().cloned();
-        for p in &refused {
-            (self.say)(LogLevel::Error, p);
-        }
-    }
-
-    /// Stops commanding: the safe command (no action) goes out first, then
-    /// the state is saved.
-    fn stand_down(&mut self) {
-        let now = self.now();
-        let none = msg::ActionCommand::none(
-            msg::Header::at(now, ""),
-            self.lp.tick_count(),
-            self.lp.policy_id(),
-        );
-        if let Some(rec) = self.recorder.as_mut()
-            && let Err(e) = rec.write(&self.topics.action, now, now, &none)
-        {
-            tracing::error!("recording: {e}");
-        }
-        if let Err(e) = self.out.action.publish(none) {
-            tracing::warn!("safe command not published: {e:?}");
-        }
-        save(&self.lp, &self.state_path, &self.model_hash, &self.say);
-    }
-
     /// Saves the last tick's state and says what the run did.
-    fn finish(mut self) -> RunSummary {
+    fn finish(self) -> RunSummary {
         if self.status_line {
             eprintln!();
-        }
-        if self.life == Lifecycle::Active {
-            // A signal: the same safe command as a shutdown transition.
-            self.stand_down();
         }
         save(&self.lp, &self.state_path, &self.model_hash, &self.say);
         (self.say)(
@@ -875,21 +599,6 @@ impl Running<'_> {
             ..self.summary
         }
     }
-}
-
-/// A policy swapped in live, watched for its first ticks.
-struct Probation {
-    previous: Box<dyn ValuePolicy>,
-    previous_path: String,
-    ticks_left: u64,
-    ticks: u64,
-    fallbacks: u64,
-    max_rate: f64,
-}
-
-impl Probation {
-    /// Fewer ticks say too little about a rate.
-    const MIN_TICKS: u64 = 20;
 }
 
 /// What the live parameters set in the loop itself.

@@ -1,0 +1,153 @@
+//! The lifecycle in the running node: the requests of `ros2 lifecycle`,
+//! each transition's callback (configure loads the policies; deactivate
+//! and shutdown send the safe command first) and its transition events.
+
+use super::Running;
+use super::policies::load_policies;
+use crate::decision::ValuePolicy;
+use crate::msg;
+use crate::ros::lifecycle::{self, Lifecycle};
+use crate::ros::services::{LifecycleRequest, LifecycleServices, Replies};
+use crate::ros::state_file::save;
+use crate::ros::ticker::Ticker;
+use ros2_client::log::LogLevel;
+
+impl Running<'_> {
+    /// Answers a request to the lifecycle services.
+    pub(super) async fn answer_lifecycle(
+        &mut self,
+        sv: &LifecycleServices,
+        replies: &Replies,
+        req: LifecycleRequest,
+    ) {
+        use lifecycle::*;
+        match req {
+            LifecycleRequest::ChangeState(id, transition) => {
+                let success = match self.change_state(&transition) {
+                    Ok(()) => true,
+                    Err(why) => {
+                        (self.say)(LogLevel::Warn, &why);
+                        false
+                    }
+                };
+                let answer = ChangeStateResponse { success };
+                replies
+                    .send(&sv.change_state, "change_state", id, answer)
+                    .await;
+            }
+            LifecycleRequest::GetState(id) => {
+                let answer = GetStateResponse {
+                    current_state: self.life.msg(),
+                };
+                replies.send(&sv.get_state, "get_state", id, answer).await;
+            }
+            LifecycleRequest::AvailableStates(id) => {
+                let answer = GetAvailableStatesResponse {
+                    available_states: all_states(),
+                };
+                let server = &sv.get_available_states;
+                replies
+                    .send(server, "get_available_states", id, answer)
+                    .await;
+            }
+            LifecycleRequest::AvailableTransitions(id) => {
+                let answer = GetAvailableTransitionsResponse {
+                    available_transitions: available(self.life),
+                };
+                let server = &sv.get_available_transitions;
+                replies
+                    .send(server, "get_available_transitions", id, answer)
+                    .await;
+            }
+            LifecycleRequest::TransitionGraph(id) => {
+                let answer = GetAvailableTransitionsResponse {
+                    available_transitions: graph(),
+                };
+                let server = &sv.get_transition_graph;
+                replies
+                    .send(server, "get_transition_graph", id, answer)
+                    .await;
+            }
+        }
+    }
+
+    /// A lifecycle transition asked for by `ros2 lifecycle set` (or by
+    /// autostart): its callback, then the two transition events.
+    pub(super) fn change_state(&mut self, asked: &lifecycle::Transition) -> Result<(), String> {
+        let step = lifecycle::step(self.life, asked)?;
+        let now = self.now().max(0) as u64;
+        let [into, out] = lifecycle::events(&step, now);
+        self.life = step.via;
+        let _ = self.transition_events.publish(into);
+        match step.via {
+            Lifecycle::Configuring => self.on_configure(),
+            Lifecycle::Activating => {
+                // The schedule starts now, and the first tick commands.
+                self.live.ticker = Ticker::new(self.live.ticker.period());
+                if let Some(sim) = self.sim_time.as_mut() {
+                    sim.restart();
+                }
+                self.lp.command_again();
+                self.safe_sent = None;
+            }
+            Lifecycle::Deactivating => self.stand_down(),
+            Lifecycle::ShuttingDown if step.from == Lifecycle::Active => self.stand_down(),
+            _ => save(&self.lp, &self.state_path, &self.model_hash, &self.say),
+        }
+        self.life = step.to;
+        let _ = self.transition_events.publish(out);
+        (self.say)(
+            LogLevel::Info,
+            &format!("lifecycle: {} -> {}", step.from.label(), step.to.label()),
+        );
+        Ok(())
+    }
+
+    /// configure: loads and validates the policies `policy_path` and
+    /// `shadow_policy_path` name (the ones loaded at start, the first
+    /// time). A refused file leaves the embedded policy (or no shadow).
+    fn on_configure(&mut self) {
+        if std::mem::take(&mut self.loaded_at_start) {
+            return;
+        }
+        // A copy: the parameters keep naming the files asked for.
+        let mut cfg = self.shared.lock().expect("config lock").clone();
+        let (refused, shadow) = match load_policies(&mut cfg, "configure") {
+            Ok(l) => {
+                drop(self.lp.set_policy(Box::new(l.policy)));
+                let refused = [l.policy_refused, l.shadow_refused];
+                (refused.into_iter().flatten().collect(), l.shadow)
+            }
+            Err(e) => (vec![format!("the embedded policy: {e:#}")], None),
+        };
+        self.lp
+            .set_shadow(shadow.map(|s| Box::new(s) as Box<dyn ValuePolicy>));
+        self.probation = None;
+        self.alarm = refused.first().cloned();
+        for p in &refused {
+            (self.say)(LogLevel::Error, p);
+        }
+    }
+
+    /// Stops commanding: the safe command (no action) goes out first, then
+    /// the state is saved.
+    pub(super) fn stand_down(&mut self) {
+        let now = self.now();
+        let none = msg::ActionCommand::none(
+            msg::Header::at(now, ""),
+            self.lp.tick_count(),
+            self.lp.policy_id(),
+        );
+        if let Some(rec) = self.recorder.as_mut()
+            && let Err(e) = rec.write(&self.topics.action, now, now, &none)
+        {
+            tracing::error!("recording: {e}");
+        }
+        let again = none.clone();
+        if let Err(e) = self.out.action.publish(none) {
+            tracing::warn!("safe command not published: {e:?}");
+        }
+        self.safe_sent = Some(again);
+        save(&self.lp, &self.state_path, &self.model_hash, &self.say);
+    }
+}
