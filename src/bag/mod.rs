@@ -122,12 +122,14 @@ impl<W: Write + Seek> BagWriter<W> {
     }
 
     /// Declares the node's four input topics, with the QoS their drivers
-    /// offer (sensors best effort, the agenda reliable).
+    /// offer (sensors best effort; touch and agenda events reliable, as the
+    /// node subscribes to them: `ros2 bag play` offers what is written
+    /// here, and a best-effort touch would not reach the node).
     pub fn declare_inputs(&mut self, t: &InputTopics) -> Result<(), BagError> {
         let sensor = offered_qos(false, false);
         self.channel(&t.faces, FACES, &sensor)?;
         self.channel(&t.light, LIGHT, &sensor)?;
-        self.channel(&t.touch, TOUCH, &sensor)?;
+        self.channel(&t.touch, TOUCH, &offered_qos(true, false))?;
         self.channel(&t.agenda, AGENDA, &offered_qos(true, false))
     }
 

@@ -166,15 +166,23 @@ pub struct Replies {
     participant: DomainParticipant,
     /// The node's fully qualified name.
     fqn: String,
+    /// Cyclone DDS's mapping: requests name the client's participant only.
+    cyclone: bool,
+    /// The (reply topic, client reader or participant) pairs answered
+    /// already.
+    answered: std::cell::RefCell<std::collections::HashSet<(String, [u8; 16])>>,
 }
 
 impl Replies {
     pub const WAIT: Duration = Duration::from_millis(500);
+    const MATCH_GRACE: Duration = Duration::from_millis(50);
 
-    pub fn new(participant: DomainParticipant, node: &Node) -> Self {
+    pub fn new(participant: DomainParticipant, node: &Node, mapping: ServiceMapping) -> Self {
         Replies {
             participant,
             fqn: node.fully_qualified_name(),
+            cyclone: mapping == ServiceMapping::Cyclone,
+            answered: Default::default(),
         }
     }
 
@@ -187,18 +195,44 @@ impl Replies {
         answer: A,
     ) {
         let topic = format!("rr{}/{service}Reply", self.fqn);
-        // The client's participant: its GUID prefix's first 8 bytes are in
-        // the request id of every mapping.
-        let client = &id.writer_gid.as_bytes()[..8];
-        let known = || {
-            self.participant.discovered_readers().iter().any(|r| {
+        // Whom the reply is for. A Fast DDS client names its response
+        // reader in the request (its related sample identity); a client
+        // that does not, and Cyclone DDS's header, give only the client's
+        // participant (the GUID prefix's first 8 bytes, in every mapping).
+        let gid = id.writer_gid.to_bytes16();
+        let readers = || self.participant.discovered_readers();
+        let is_reader = |g: &[u8]| {
+            readers().iter().any(|r| {
                 r.subscription_topic_data.topic_name == topic
-                    && r.reader_proxy.remote_reader_guid.to_bytes()[..8] == *client
+                    && r.reader_proxy.remote_reader_guid.to_bytes()[..g.len()] == *g
             })
         };
-        let deadline = tokio::time::Instant::now() + Self::WAIT;
-        while !known() && tokio::time::Instant::now() < deadline {
-            tokio::time::sleep(Duration::from_millis(5)).await;
+        let names_a_writer = self
+            .participant
+            .discovered_writers()
+            .iter()
+            .any(|w| w.writer_proxy.remote_writer_guid.to_bytes() == gid);
+        let whom: &[u8] = if self.cyclone || names_a_writer {
+            &gid[..8]
+        } else {
+            &gid
+        };
+        let mut key = [0u8; 16];
+        key[..whom.len()].copy_from_slice(whom);
+        if !self.answered.borrow().contains(&(topic.clone(), key)) {
+            let deadline = tokio::time::Instant::now() + Self::WAIT;
+            while !is_reader(whom) && tokio::time::Instant::now() < deadline {
+                tokio::time::sleep(Duration::from_millis(5)).await;
+            }
+            // A first reply to this reader: discovered is not yet matched
+            // (the writer learns of the reader a moment after the discovery
+            // database does), so it waits a little more.
+            tokio::time::sleep(Self::MATCH_GRACE).await;
+            let mut answered = self.answered.borrow_mut();
+            if answered.len() >= 4096 {
+                answered.clear(); // every `ros2` command is a new participant
+            }
+            answered.insert((topic.clone(), key));
         }
         if let Err(e) = server.send_response(id, answer) {
             tracing::warn!("{}/{service} reply not sent: {e:?}", self.fqn);

@@ -1,7 +1,8 @@
 """The node among a real ROS 2, on the middleware RMW_IMPLEMENTATION names:
 rclpy publishers of the sensor and agenda messages and subscribers of the
 node's outputs, the ros2 CLI (topic, node, param, lifecycle, service), ros2
-run, ros2 launch, simulated time, and a build for another distribution. Run by tests/ros2/run.sh, inside a
+run, ros2 launch, simulated time, ros2 bag play --clock of a recorded session
+(where rosbag2 is installed), and a build for another distribution. Run by tests/ros2/run.sh, inside a
 network namespace, with the installation and this repository's packages
 sourced. Every check prints PASS or FAIL; the last line says whether all
 passed.
@@ -299,6 +300,41 @@ def simulated_time(args, peer, log):
     stop(proc)
 
 
+def bag_play(args, peer, log):
+    """`ros2 bag play --clock` of a session this repository recorded (MCAP
+    in rosbag2's layout) drives a node on simulated time through the bag's
+    hour: real rosbag2 reads our bags, and its clock is the node's."""
+    if ros2("bag", "--help")[0] != 0:
+        print("SKIP ros2 bag: rosbag2 is not installed", flush=True)
+        return
+    bag = os.path.join(args.repo, "tests", "data", "session-2min-seed3.mcap")
+    rc, out = ros2("bag", "info", "-s", "mcap", bag)
+    check("ros2 bag info reads a recorded session", rc == 0 and "Messages:          2562" in out
+          and "vision_msgs/msg/Detection2DArray" in out, out)
+    proc = start(args, log, ["-p", "use_sim_time:=true", "-r", "__node:=mini_bag"])
+    eventually(["node", "list"], lambda o: "/mini_bag" in o.split(), seconds=20)
+    since = peer.count(peer.states)
+    # The fixture predates the reliable touch topic: its recorded QoS is
+    # overridden, as for any bag recorded from a best-effort touch driver.
+    overrides = os.path.join(args.work, "qos-overrides.yaml")
+    with open(overrides, "w") as f:
+        yaml.safe_dump({"/mini/touch": {"reliability": "reliable", "history": "keep_last",
+                                        "depth": 32}}, f)
+    rc, out = ros2("bag", "play", "-s", "mcap", "--clock", "50", "-r", "4",
+                   "--qos-profile-overrides-path", overrides, bag, timeout=90)
+    time.sleep(1)
+    with peer.lock:
+        states = peer.states[since:]
+    stop(proc)
+    start_s, end_s = 1767225600, 1767225720  # the session's first and last second
+    inside = [s for s in states if start_s <= s.header.stamp.sec <= end_s]
+    seen = any(s.user > 0 for s in inside)
+    check("ros2 bag play --clock: the node ticks through the bag's time on its inputs",
+          rc == 0 and len(inside) >= 150 and seen,
+          "rc %d, %d states in the bag's time of %d, a face seen: %s; %s"
+          % (rc, len(inside), len(states), seen, out[-300:]))
+
+
 def launch(log):
     proc = subprocess.Popen(["ros2", "launch", "mini_decision", "mini_decision.launch.py",
                              "namespace:=/mini1", "faces_topic:=/camera/faces"],
@@ -345,6 +381,7 @@ def main():
     ap.add_argument("--work", required=True)
     ap.add_argument("--other-bin", help="the node built for another ROS 2 distribution")
     args = ap.parse_args()
+    args.repo = os.path.dirname(os.path.abspath(args.models))
     args.models_copy = os.path.join(args.work, "models-%s" % RMW)
     shutil.copytree(args.models, args.models_copy, dirs_exist_ok=True)
     rclpy.init()
@@ -358,6 +395,7 @@ def main():
             lifecycle(peer)
             shutdown(proc, peer)
             simulated_time(args, peer, log)
+            bag_play(args, peer, log)
             launch(log)
             other_distribution(args)
         finally:

@@ -215,7 +215,7 @@ pub async fn run(
     let (mapping, unknown_rmw) = services::mapping_for(opts.rmw_implementation.as_deref());
     let (lifecycle_sv, transition_events) = LifecycleServices::new(&mut node, mapping)?;
     let parameter_sv = ParameterServices::new(&mut node, mapping)?;
-    let replies = Replies::new(context.domain_participant(), &node);
+    let replies = Replies::new(context.domain_participant(), &node, mapping);
 
     let mut lp = DecisionLoop::new(model, Box::new(policy), cfg.inputs(), Some(cfg.deadline()));
     lp.set_shadow(shadow.map(|s| Box::new(s) as Box<dyn ValuePolicy>));
