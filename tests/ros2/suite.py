@@ -233,7 +233,11 @@ def parameters(args, peer):
     log = peer.wait(peer.logs, lambda m: "policy swapped" in m.msg, since=since, seconds=10)
     check("rclpy reads the swap on /rosout", log is not None and log.name == "mini_decision",
           repr(log))
-    rc, out = ros2("param", "dump", NODE)
+    # One client per parameter: on Fast DDS a request can wait for the
+    # client's next heartbeat, 3 s (decision 0024).
+    t0 = time.time()
+    rc, out = ros2("param", "dump", NODE, timeout=150)
+    print("  ros2 param dump took %.1f s" % (time.time() - t0), flush=True)
     try:
         dumped = yaml.safe_load(out)[NODE]["ros__parameters"]
     except Exception as e:  # noqa: BLE001 - any parse failure is the finding
