@@ -318,7 +318,6 @@ async fn set_value(
     name: &str,
     value: ParameterValue,
 ) -> (bool, String) {
-    client.wait_for_service(t).await;
     let req = SetParametersRequest {
         parameter: vec![
             Parameter {
@@ -328,11 +327,7 @@ async fn set_value(
             .into(),
         ],
     };
-    let id = client.async_send_request(req).await.unwrap();
-    let resp = timeout(Duration::from_secs(10), client.async_receive_response(id))
-        .await
-        .expect("the parameter service answers")
-        .unwrap();
+    let resp = call(t, client, req).await;
     let r = &resp.results[0];
     (r.successful, r.reason.clone())
 }
@@ -369,16 +364,10 @@ async fn get_param(
     client: &ros2_client::service::Client<GetParametersRequest, GetParametersResponse>,
     name: &str,
 ) -> ParameterValue {
-    client.wait_for_service(t).await;
     let req = GetParametersRequest {
         names: vec![name.into()],
     };
-    let id = client.async_send_request(req).await.unwrap();
-    let resp = timeout(Duration::from_secs(10), client.async_receive_response(id))
-        .await
-        .expect("the parameter service answers")
-        .unwrap();
-    resp.values[0].clone().into()
+    call(t, client, req).await.values[0].clone().into()
 }
 
 /// Reads states until `want` decides; returns that tick.
@@ -1552,17 +1541,25 @@ fn lifecycle_client<
     mapped_client(t, mapping, "/mini_decision", "lifecycle_msgs", service, ty)
 }
 
+/// A service call: `req` sent until an answer comes (at most 20 s). A
+/// request sent before the server has matched the client is not
+/// delivered, and ros2-client's `wait_for_service` at times never sees the
+/// match, so the call does not rely on it alone.
 async fn call<Req: ros2_client::Message + Clone + 'static, Resp: ros2_client::Message + 'static>(
     t: &Node,
     client: &ros2_client::service::Client<Req, Resp>,
     req: Req,
 ) -> Resp {
-    client.wait_for_service(t).await;
-    let id = client.async_send_request(req).await.unwrap();
-    timeout(Duration::from_secs(10), client.async_receive_response(id))
-        .await
-        .expect("the lifecycle service answers")
-        .unwrap()
+    let _ = timeout(Duration::from_secs(2), client.wait_for_service(t)).await;
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+    while tokio::time::Instant::now() < deadline {
+        let id = client.async_send_request(req.clone()).await.unwrap();
+        if let Ok(answer) = timeout(Duration::from_secs(1), client.async_receive_response(id)).await
+        {
+            return answer.unwrap();
+        }
+    }
+    panic!("the service did not answer within 20 s")
 }
 
 /// The managed lifecycle, as `ros2 lifecycle` drives it: a node started
@@ -1771,6 +1768,9 @@ fn on_cyclone_dds_the_services_speak_its_mapping() {
     let mut opts = options(config(&dir), 176, None);
     opts.rmw_implementation = Some("rmw_cyclonedds_cpp".into());
     beside_node(opts, |mut t| async move {
+        // The spinner first: it follows the clients' matches as they happen.
+        let spinner = t.spinner().unwrap();
+        tokio::spawn(spinner.spin());
         let cyclone = ServiceMapping::Cyclone;
         let node = "/mini_decision";
         let rcl = "rcl_interfaces";
@@ -1814,8 +1814,6 @@ fn on_cyclone_dds_the_services_speak_its_mapping() {
             "get_state",
             "GetState",
         );
-        let spinner = t.spinner().unwrap();
-        tokio::spawn(spinner.spin());
 
         let names = call(
             &t,

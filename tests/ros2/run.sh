@@ -95,7 +95,10 @@ for rmw in ${rmws//,/ }; do
 done
 
 if [ -n "$out" ]; then
-  cat "$work/header.txt" "$work/results.txt" >"$out"
+  # The checks only: the peers' own stderr (rcutils' error states when the
+  # other distribution's node appears) and the node's log stay in the run.
+  { cat "$work/header.txt"
+    grep -E '^(== |PASS |FAIL |SKIP |SUITE |  ros2 )' "$work/results.txt"; } >"$out"
   echo "written: $out"
 fi
 [ "$status" = 0 ] && echo "ROS 2 suite: passed on $rmws" || echo "ROS 2 suite: FAILED"
