@@ -200,19 +200,20 @@ impl Replies {
         // that does not, and Cyclone DDS's header, give only the client's
         // participant (the GUID prefix's first 8 bytes, in every mapping).
         let gid = id.writer_gid.to_bytes16();
-        let readers = || self.participant.discovered_readers();
         let is_reader = |g: &[u8]| {
-            readers().iter().any(|r| {
+            self.participant.discovered_readers().iter().any(|r| {
                 r.subscription_topic_data.topic_name == topic
                     && r.reader_proxy.remote_reader_guid.to_bytes()[..g.len()] == *g
             })
         };
-        let names_a_writer = self
-            .participant
-            .discovered_writers()
-            .iter()
-            .any(|w| w.writer_proxy.remote_writer_guid.to_bytes() == gid);
-        let whom: &[u8] = if self.cyclone || names_a_writer {
+        // Only a Fast DDS mapping's request can name a reader.
+        let names_a_writer = || {
+            self.participant
+                .discovered_writers()
+                .iter()
+                .any(|w| w.writer_proxy.remote_writer_guid.to_bytes() == gid)
+        };
+        let whom: &[u8] = if self.cyclone || names_a_writer() {
             &gid[..8]
         } else {
             &gid
