@@ -168,8 +168,7 @@ pub struct Replies {
     fqn: String,
     /// Cyclone DDS's mapping: requests name the client's participant only.
     cyclone: bool,
-    /// The (reply topic, client reader or participant) pairs answered
-    /// already.
+    /// The (reply topic, client reader) pairs answered already.
     answered: std::cell::RefCell<std::collections::HashSet<(String, [u8; 16])>>,
 }
 
@@ -218,9 +217,13 @@ impl Replies {
         } else {
             &gid
         };
+        // A reader answered before is matched; a participant answered
+        // before may have made a new reader for this request (rclpy and the
+        // CI's Cyclone DDS peer make one per call), so it always waits.
         let mut key = [0u8; 16];
         key[..whom.len()].copy_from_slice(whom);
-        if !self.answered.borrow().contains(&(topic.clone(), key)) {
+        let exact = whom.len() == 16;
+        if !exact || !self.answered.borrow().contains(&(topic.clone(), key)) {
             let deadline = tokio::time::Instant::now() + Self::WAIT;
             while !is_reader(whom) && tokio::time::Instant::now() < deadline {
                 tokio::time::sleep(Duration::from_millis(5)).await;
@@ -233,7 +236,9 @@ impl Replies {
             if answered.len() >= 4096 {
                 answered.clear(); // every `ros2` command is a new participant
             }
-            answered.insert((topic.clone(), key));
+            if exact {
+                answered.insert((topic.clone(), key));
+            }
         }
         if let Err(e) = server.send_response(id, answer) {
             tracing::warn!("{}/{service} reply not sent: {e:?}", self.fqn);
