@@ -54,7 +54,8 @@ reward:
   # social reward, +dominant_bonus for any reduction of the dominant
   # deficit). `{drive: {exponent: E, scale: K}}`: drive reduction D(s) - D(s')
   # with D = K * sum_i (d_i / 100)^E, plus the social reward and the death
-  # penalty, no bonus (docs/decisions/0022-wellbeing-reward.md).
+  # penalty, no bonus; `depleting_exponent: F` inside it uses F instead of E
+  # for the processes whose ideal is 100 (docs/decisions/0022-wellbeing-reward.md).
   kind: article
   # Eq. 7 weights each deficit by w_i = cv_i / 100 (`current_value`, the
   # article's literal formula); `uniform` uses w_i = 1. See docs/model.md.

@@ -47,6 +47,7 @@ fn play(model: &Arc<Model>, policy: &mut dyn Policy) -> MeanSummary {
 const DRIVE: RewardKind = RewardKind::Drive {
     exponent: 2.0,
     scale: 100.0,
+    depleting_exponent: None,
 };
 
 #[test]
@@ -127,4 +128,57 @@ fn the_drive_is_written_in_yaml_as_a_one_key_map() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("reward.kind.drive.exponent"), "{err}");
+}
+
+#[test]
+fn with_depleting_exponent_1_the_drive_is_physwb_near_the_ideal() {
+    // Eq. 7 weighs a deficit d of a process whose ideal is 100 by
+    // (100 - d) / 100, of one whose ideal is 0 by d / 100. Exponents 1 and
+    // 2 (scale 100) give D = 7 (100 - PhysWb) + the squares of the
+    // depleting deficits over 100: the same order of states near the ideal.
+    let m = model(RewardKind::Drive {
+        exponent: 2.0,
+        scale: 100.0,
+        depleting_exponent: Some(1.0),
+    });
+    let deficits = [30.0, 5.0, 10.0, 2.0, 0.0, 20.0, 8.0];
+    let derived = m.derive(&m.state_with_deficits(deficits, 50.0, 0.0));
+    let squares: f64 = Process::ALL
+        .iter()
+        .filter(|&&p| m.ideal(p) >= 50.0)
+        .map(|&p| deficits[p.index()].powi(2) / 100.0)
+        .sum();
+    let expected = 7.0 * (100.0 - derived.phys_wb) + squares;
+    assert!((m.drive(&derived.deficits) - expected).abs() < 1e-9);
+    // Without it, every process has `exponent`.
+    let plain = model(DRIVE);
+    let all_squares: f64 = deficits.iter().map(|d| d * d / 100.0).sum();
+    assert!((plain.drive(&derived.deficits) - all_squares).abs() < 1e-9);
+}
+
+#[test]
+fn the_depleting_exponent_is_optional_and_checked() {
+    let yaml = std::fs::read_to_string("config/model.yaml")
+        .unwrap()
+        .replace(
+            "kind: article",
+            "kind: {drive: {exponent: 2, depleting_exponent: 1, scale: 100}}",
+        );
+    let config = ModelConfig::from_yaml(&yaml, "test").unwrap();
+    assert_eq!(
+        config.reward.kind,
+        RewardKind::Drive {
+            exponent: 2.0,
+            scale: 100.0,
+            depleting_exponent: Some(1.0)
+        }
+    );
+    let bad = yaml.replace("depleting_exponent: 1,", "depleting_exponent: 0,");
+    let err = ModelConfig::from_yaml(&bad, "test")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("reward.kind.drive.depleting_exponent"),
+        "{err}"
+    );
 }

@@ -136,14 +136,21 @@ fn policy_metadata(
 }
 
 /// The `action_mask` metadata of a policy whose graph masks actions.
-pub const MASK_IN_GRAPH: &str = "needs, in the graph (masked values lowered by 1e6)";
+pub const MASK_IN_GRAPH: &str = "needs, pending event and user for the agenda actions, in the graph (masked values lowered by 1e6)";
 
 fn reward_name(kind: &RewardKind) -> String {
     match kind {
         RewardKind::Article => "article".into(),
-        RewardKind::Drive { exponent, scale } => {
-            format!("drive (exponent {exponent}, scale {scale})")
-        }
+        RewardKind::Drive {
+            exponent,
+            scale,
+            depleting_exponent: None,
+        } => format!("drive (exponent {exponent}, scale {scale})"),
+        RewardKind::Drive {
+            exponent,
+            scale,
+            depleting_exponent: Some(d),
+        } => format!("drive (exponent {exponent}, depleting {d}, scale {scale})"),
     }
 }
 

@@ -88,7 +88,7 @@ impl Task for MiniTask {
     }
 
     fn action_mask(&self) -> Option<ActionMask> {
-        Some(ActionMask::of_model(self.0.model()))
+        Some(ActionMask::for_policy(self.0.model()))
     }
 
     fn step(&mut self, action: usize) -> TaskStep {

@@ -217,10 +217,19 @@ pub enum RewardKind {
     #[default]
     Article,
     /// Drive reduction (Keramati & Gutkin 2014): `D(s) - D(s')` with the
-    /// convex drive `D = scale * sum_i (d_i / 100)^exponent`, plus the
-    /// social reward and the death penalty; no bonus. Maximising its
-    /// discounted sum is keeping the discounted drive low.
-    Drive { exponent: f64, scale: f64 },
+    /// drive `D = scale * sum_i (d_i / 100)^e_i`, plus the social reward and
+    /// the death penalty; no bonus. Maximising its discounted sum is keeping
+    /// the discounted drive low. `e_i` is `exponent`, or for a process whose
+    /// ideal is 100 (it depletes: entertainment, interaction, energy)
+    /// `depleting_exponent` where given: Eq. 7 weighs those deficits about
+    /// linearly while small and sleep's and stress's quadratically, so
+    /// exponents 1 and 2 make the drive match PhysWb near the ideal.
+    Drive {
+        exponent: f64,
+        scale: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        depleting_exponent: Option<f64>,
+    },
 }
 
 impl RewardKind {
@@ -231,9 +240,17 @@ impl RewardKind {
     /// The drive's ranges, reported under `key` (the model file's
     /// `reward.kind` or a recipe's `reward`).
     pub(crate) fn check(&self, checks: &mut Checks, key: &str) {
-        if let RewardKind::Drive { exponent, scale } = *self {
+        if let RewardKind::Drive {
+            exponent,
+            scale,
+            depleting_exponent,
+        } = *self
+        {
             checks.range(&format!("{key}.drive.exponent"), exponent, 1.0, 8.0);
             checks.range(&format!("{key}.drive.scale"), scale, 1e-6, 1e6);
+            if let Some(e) = depleting_exponent {
+                checks.range(&format!("{key}.drive.depleting_exponent"), e, 1.0, 8.0);
+            }
         }
     }
 }

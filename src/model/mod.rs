@@ -223,8 +223,21 @@ impl Model {
     pub fn drive(&self, deficits: &[f64; NP]) -> f64 {
         match self.config.reward.kind {
             RewardKind::Article => 0.0,
-            RewardKind::Drive { exponent, scale } => {
-                scale * sum7(&deficits.map(|d| (d / 100.0).powf(exponent)))
+            RewardKind::Drive {
+                exponent,
+                scale,
+                depleting_exponent,
+            } => {
+                let depleting = depleting_exponent.unwrap_or(exponent);
+                let terms = std::array::from_fn(|i| {
+                    let e = if self.ideal[i] >= 50.0 {
+                        depleting
+                    } else {
+                        exponent
+                    };
+                    (deficits[i] / 100.0).powf(e)
+                });
+                scale * sum7(&terms)
             }
         }
     }

@@ -1,5 +1,6 @@
 //! Invalid-action masking: which actions can do anything in an observation
-//! (Table 4's needs; an agenda action needs its event pending), as plain
+//! (Table 4's needs; an agenda action needs its event pending and, for
+//! policies, the user there to serve), as plain
 //! numbers that the learner applies in Rust and the exporter writes into the
 //! ONNX graph, so that every runtime that takes the argmax applies the same
 //! mask (decision 0022).
@@ -50,6 +51,26 @@ impl ActionMask {
             needs,
             actions: Action::COUNT,
         }
+    }
+
+    /// The mask learners train with and exporters write: [`Self::of_model`],
+    /// and an agenda action also needs the user. Serving clears the event
+    /// even in an empty room, which throws the event away for nothing
+    /// (docs/spec.md, section 2), though the step does not count it wasted.
+    pub fn for_policy(model: &Model) -> ActionMask {
+        let mut mask = ActionMask::of_model(model);
+        let user = mask
+            .columns
+            .iter()
+            .zip(&mask.values)
+            .position(|(&c, &v)| (c, v) == (8, 1.0));
+        let user = user.expect("of_model has the user condition");
+        for a in Action::ALL {
+            if model.clears(a).is_some() {
+                mask.needs[user * mask.actions + a.index()] = true;
+            }
+        }
+        mask
     }
 
     /// Whether each action is allowed in `obs` (raw units).
@@ -126,6 +147,31 @@ mod tests {
                 };
                 let t = model.step(&mut s, &mut d, a, &world);
                 assert_eq!(allowed[a.index()], !t.wasted, "{a} in {obs:?}");
+            }
+        }
+    }
+
+    /// The policies' mask refuses the wasted actions and, beside them,
+    /// only an agenda action with nobody there.
+    #[test]
+    fn the_policy_mask_also_keeps_events_for_the_user() {
+        let model = Model::new(Default::default());
+        let (wasted, policy) = (ActionMask::of_model(&model), ActionMask::for_policy(&model));
+        let mut obs = [0.0f32; OBS_SIZE];
+        for kind in [AgendaKind::Activity, AgendaKind::Reminder] {
+            obs[9] = kind as u8 as f32;
+            for user in [0.0, 1.0] {
+                obs[8] = user;
+                let (w, p) = (wasted.allowed(&obs), policy.allowed(&obs));
+                for a in Action::ALL {
+                    let i = a.index();
+                    let serves = model.clears(a).is_some();
+                    assert_eq!(
+                        p[i],
+                        w[i] && !(serves && user == 0.0),
+                        "{a}, {kind:?}, user {user}"
+                    );
+                }
             }
         }
     }
