@@ -5,7 +5,8 @@ Prints, per seed, whether the run's policy reaches the floors of
 models/README.md against the heuristic on the same held-out episodes
 (survival and physiological well-being at least the heuristic's, social
 well-being at least 99.5, at most 1% wasted greedy actions over states spread
-across the observation space), how many training episodes it took to first
+across the observation space, the expected action on every probe state of
+`policy inspect`), how many training episodes it took to first
 reach them on the run's own validation episodes, and the wall time.
 
     python3 benches/train_seeds.py --bin target/release/mini-decision \
@@ -104,19 +105,24 @@ def main():
           f"social {ref['social_wellbeing']:.2f}")
     if args.jobs > 1:
         print(f"(runs {args.jobs} at a time: wall times are not those of a run alone)")
-    print("| seed | survived | physiological | social | wasted % | floors met | "
-          "episodes to floors (validation) | chosen episode | wall s |")
-    print("|---|---|---|---|---|---|---|---|---|")
-    met = 0
+    print("| seed | survived | physiological | social | wasted % | probes | held-out floors met | "
+          "all floors met | episodes to floors (validation) | chosen episode | wall s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    met = met_numbers = 0
     for seed, (out, wall) in zip(args.seeds, runs):
         policy = out / "policy.onnx"
         r = sim(args.bin, ["--policy", str(policy), *held_out])
         row = {"survived": r["survived"], **r["mean"]}
         inspect = subprocess.run([args.bin, "policy", "inspect", "--json", str(policy)],
                                  check=True, capture_output=True, text=True)
-        wasted = json.loads(inspect.stdout)["wasted_percent"]
-        ok = meets(row, ref) and wasted <= WASTED_CEILING
+        inspected = json.loads(inspect.stdout)
+        wasted = inspected["wasted_percent"]
+        probes = inspected["sense_probes"]
+        sensible = sum(p["expected"] for p in probes)
+        numbers = meets(row, ref) and wasted <= WASTED_CEILING
+        ok = numbers and sensible == len(probes)
         met += ok
+        met_numbers += numbers
         first = "-"
         vfile = out / "validation.csv"
         if val_ref and vfile.exists():
@@ -129,9 +135,11 @@ def main():
         wall = wall if wall is not None else summary["wall_s"]
         print(f"| {seed} | {row['survived']}/{args.eval_episodes} | "
               f"{row['physiological_wellbeing']:.2f} | {row['social_wellbeing']:.2f} | "
-              f"{wasted:.2f} | {'yes' if ok else 'no'} | {first} | "
+              f"{wasted:.2f} | {sensible}/{len(probes)} | {'yes' if numbers else 'no'} | "
+              f"{'yes' if ok else 'no'} | {first} | "
               f"{summary.get('selected_episode', '-')} | {wall:.0f} |")
-    print(f"{met} of {len(args.seeds)} seeds reach the floors")
+    print(f"{met_numbers} of {len(args.seeds)} seeds reach the held-out floors (survival, "
+          f"well-being, wasted); {met} of them also give the expected action on every probe")
     return 0
 
 

@@ -25,7 +25,9 @@ pub enum PolicyCommand {
     ReExport(ReExportArgs),
     /// Evaluate candidate policies (a run's checkpoints, several runs'
     /// policies) on the same simulated episodes and keep the one that
-    /// survives most, then earns most; use seeds apart from those you report.
+    /// survives most, then keeps Mini best (physiological, then social
+    /// well-being), wastes least, earns most; use seeds apart from those you
+    /// report.
     Select(SelectArgs),
 }
 
