@@ -9,7 +9,12 @@
 # - the run's own choice among its checkpoints, on validation episodes of
 #   its own (seeds 500000-500029, apart from evaluation and selection).
 episodes: 110
-reward: {drive: {exponent: 2, scale: 100}}
+# Exponent 1: Eq. 7 weighs the deficits of the five ideal-100 processes about
+# linearly while they are small, and sleep's linear weight here keeps the
+# sleep deaths away (exponent 2, and 2 for sleep and stress only, kept Mini
+# less well: models/README.md, "What was tried"). Scale 40 keeps the returns
+# inside the support below.
+reward: {drive: {exponent: 1, scale: 40}}
 action_mask: true
 validation: {every: 5, from: 60, episodes: 30, seed: 500000}
 learning_rate: 5.0e-4
@@ -33,8 +38,8 @@ n_step: 3
 double: true
 dueling: true
 # Under the drive reward a state's return is about its own drive D(s) (up to
-# ~200 after an exploring start; D = 100 * sum (d/100)^2) minus the drive to
-# come, -10 on death, social rewards of 2-4.
+# ~200 after an exploring start; D = 40 * sum d/100) minus the drive to come,
+# -10 on death, social rewards of 2-4.
 distributional: { atoms: 51, v_min: -20.0, v_max: 200.0 }
 # sigma0 0.5 as in the paper is a lot of noise for 11 inputs; 0.1 is what
 # small tasks use (Tianshou).
