@@ -52,7 +52,13 @@ const DRIVE: RewardKind = RewardKind::Drive {
 
 #[test]
 fn banking_pays_under_the_article_reward_and_not_under_the_drive() {
-    for (kind, banking_pays) in [(RewardKind::Article, true), (DRIVE, false)] {
+    // Exponent 1 (scale 40) is the shipped recipe's drive.
+    let linear = RewardKind::Drive {
+        exponent: 1.0,
+        scale: 40.0,
+        depleting_exponent: None,
+    };
+    for (kind, banking_pays) in [(RewardKind::Article, true), (DRIVE, false), (linear, false)] {
         let m = model(kind);
         let heuristic = play(&m, &mut Heuristic::new(&m));
         let banker = play(&m, &mut Banker(Heuristic::new(&m)));
