@@ -106,6 +106,9 @@ pub struct Model {
     /// Eq. 7's `w_i` as `w_scale * cv_i + w_offset`.
     w_scale: f64,
     w_offset: f64,
+    /// The drive's exponent per process (`depleting_exponent` for the
+    /// ideal-100 ones where given); unused under the article's reward.
+    drive_exponent: [f64; NP],
     effects: [[f64; NP]; NA],
     needs: [Need; NA],
     clears: [Option<AgendaKind>; NA],
@@ -147,7 +150,22 @@ impl Model {
             Weighting::CurrentValue => (0.01, 0.0),
             Weighting::Uniform => (0.0, 1.0),
         };
+        let drive_exponent = match config.reward.kind {
+            RewardKind::Article => [1.0; NP],
+            RewardKind::Drive {
+                exponent,
+                depleting_exponent,
+                ..
+            } => p(|c| c.ideal).map(|ideal| {
+                if ideal >= 50.0 {
+                    depleting_exponent.unwrap_or(exponent)
+                } else {
+                    exponent
+                }
+            }),
+        };
         Model {
+            drive_exponent,
             drift: p(|c| c.variation),
             ideal: p(|c| c.ideal),
             gain0: gain(|l| l.0),
@@ -223,20 +241,9 @@ impl Model {
     pub fn drive(&self, deficits: &[f64; NP]) -> f64 {
         match self.config.reward.kind {
             RewardKind::Article => 0.0,
-            RewardKind::Drive {
-                exponent,
-                scale,
-                depleting_exponent,
-            } => {
-                let depleting = depleting_exponent.unwrap_or(exponent);
-                let terms = std::array::from_fn(|i| {
-                    let e = if self.ideal[i] >= 50.0 {
-                        depleting
-                    } else {
-                        exponent
-                    };
-                    (deficits[i] / 100.0).powf(e)
-                });
+            RewardKind::Drive { scale, .. } => {
+                let terms =
+                    std::array::from_fn(|i| (deficits[i] / 100.0).powf(self.drive_exponent[i]));
                 scale * sum7(&terms)
             }
         }

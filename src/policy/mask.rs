@@ -26,6 +26,18 @@ impl ActionMask {
     /// The mask of Mini's model: dark for `sleep`, the user for the actions
     /// that need one, the pending event's kind for the agenda actions.
     pub fn of_model(model: &Model) -> ActionMask {
+        ActionMask::build(model, false)
+    }
+
+    /// The mask learners train with and exporters write: [`Self::of_model`],
+    /// and an agenda action also needs the user. Serving clears the event
+    /// even in an empty room, which throws the event away for nothing
+    /// (docs/spec.md, section 2), though the step does not count it wasted.
+    pub fn for_policy(model: &Model) -> ActionMask {
+        ActionMask::build(model, true)
+    }
+
+    fn build(model: &Model, serving_needs_user: bool) -> ActionMask {
         // Observation columns 7 (lighted), 8 (user present), 9 (agenda kind).
         let conditions = [
             (7, 0.0),
@@ -39,7 +51,10 @@ impl ActionMask {
             .flat_map(|(j, _)| {
                 Action::ALL.map(move |a| match j {
                     0 => model.needs(a) == Need::Dark,
-                    1 => model.needs(a) == Need::User,
+                    1 => {
+                        model.needs(a) == Need::User
+                            || (serving_needs_user && model.clears(a).is_some())
+                    }
                     2 => model.clears(a) == Some(AgendaKind::Activity),
                     _ => model.clears(a) == Some(AgendaKind::Reminder),
                 })
@@ -51,26 +66,6 @@ impl ActionMask {
             needs,
             actions: Action::COUNT,
         }
-    }
-
-    /// The mask learners train with and exporters write: [`Self::of_model`],
-    /// and an agenda action also needs the user. Serving clears the event
-    /// even in an empty room, which throws the event away for nothing
-    /// (docs/spec.md, section 2), though the step does not count it wasted.
-    pub fn for_policy(model: &Model) -> ActionMask {
-        let mut mask = ActionMask::of_model(model);
-        let user = mask
-            .columns
-            .iter()
-            .zip(&mask.values)
-            .position(|(&c, &v)| (c, v) == (8, 1.0));
-        let user = user.expect("of_model has the user condition");
-        for a in Action::ALL {
-            if model.clears(a).is_some() {
-                mask.needs[user * mask.actions + a.index()] = true;
-            }
-        }
-        mask
     }
 
     /// Whether each action is allowed in `obs` (raw units).
