@@ -424,3 +424,68 @@ fn checkpoints_are_the_policy_of_their_episode_and_select_keeps_the_best() {
     assert!(!ckpt.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_run_keeps_the_checkpoint_that_survives_most_then_passes_most_probes() {
+    let dir = scratch("validation");
+    let hyper = quick_hyper(Algo::Rainbow, &dir);
+    let text = std::fs::read_to_string(&hyper).unwrap()
+        + "\nvalidation: {every: 1, from: 1, episodes: 2, seed: 7}\n";
+    std::fs::write(&hyper, text).unwrap();
+    let out = dir.join("run");
+    train_with(
+        Algo::Rainbow,
+        &hyper,
+        "4",
+        &out,
+        &["--checkpoint-every", "1"],
+    );
+    let csv = std::fs::read_to_string(out.join("validation.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some(
+            "episode,survived,episodes,physiological_wellbeing,social_wellbeing,\
+             wasted_actions,reward,probes_expected"
+        )
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 4, "{csv}");
+    for r in &rows {
+        // Each row's probe count is what `policy inspect` finds on that checkpoint.
+        let file = out.join(format!("checkpoints/episode-{:04}.onnx", r[0] as u32));
+        let inspected: serde_json::Value = serde_json::from_str(&ok(run(&[
+            "policy",
+            "inspect",
+            "--json",
+            file.to_str().unwrap(),
+        ])))
+        .unwrap();
+        let expected = inspected["sense_probes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|p| p["expected"].as_bool().unwrap())
+            .count();
+        assert_eq!(r[7], expected as f64, "{csv}");
+    }
+    // The rule: most survived, then most probes, then physiological and
+    // social well-being, fewer wasted actions, reward; the first of equals.
+    let key = |r: &Vec<f64>| [r[1], r[7], r[3], r[4], -r[5], r[6]];
+    let mut best = &rows[0];
+    for r in &rows[1..] {
+        if key(r).partial_cmp(&key(best)) == Some(std::cmp::Ordering::Greater) {
+            best = r;
+        }
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["selected_episode"].as_f64(), Some(best[0]), "{csv}");
+    let chosen = out.join(format!("checkpoints/episode-{:04}.onnx", best[0] as u32));
+    assert_eq!(
+        std::fs::read(chosen).unwrap(),
+        std::fs::read(out.join("policy.onnx")).unwrap()
+    );
+}

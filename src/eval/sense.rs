@@ -116,7 +116,17 @@ pub fn judge(policy: &mut dyn Policy, model: &Model, states: usize) -> Sense {
         .iter()
         .filter(|s| !mask.allowed(&s[..])[policy.act(s).index()])
         .count();
-    let probes = probes()
+    Sense {
+        wasted_percent: 100.0 * wasted as f64 / states.max(1) as f64,
+        states,
+        probes: play_probes(policy, &mask),
+    }
+}
+
+/// Each probe, the action `policy` picks there, and whether a person
+/// would expect it.
+fn play_probes(policy: &mut dyn Policy, mask: &ActionMask) -> Vec<(Probe, Action, bool)> {
+    probes()
         .into_iter()
         .map(|p| {
             let a = policy.act(&p.state);
@@ -127,12 +137,15 @@ pub fn judge(policy: &mut dyn Policy, model: &Model, states: usize) -> Sense {
             };
             (p, a, ok)
         })
-        .collect();
-    Sense {
-        wasted_percent: 100.0 * wasted as f64 / states.max(1) as f64,
-        states,
-        probes,
-    }
+        .collect()
+}
+
+/// How many probes give an action a person would expect.
+pub fn probes_expected(policy: &mut dyn Policy, model: &Model) -> usize {
+    play_probes(policy, &ActionMask::of_model(model))
+        .iter()
+        .filter(|p| p.2)
+        .count()
 }
 
 #[cfg(test)]

@@ -164,8 +164,8 @@ pub struct ValueHyper {
 
 /// Validation inside a run: after every `every` episodes from episode
 /// `from`, the greedy policy plays `episodes` episodes seeded `seed + i`
-/// (keep them apart from evaluation and selection seeds); the best by
-/// `policy select`'s order is the run's policy.
+/// (keep them apart from evaluation and selection seeds), and the probe
+/// states; the one `learn::validate` chooses is the run's policy.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Validation {

@@ -25,8 +25,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub const METRICS_HEADER: &str =
     "episode,reward,steps,physiological_wellbeing,social_wellbeing,social_reward,env_steps,wall_s";
 
-pub const VALIDATION_HEADER: &str =
-    "episode,survived,episodes,physiological_wellbeing,social_wellbeing,wasted_actions,reward";
+pub const VALIDATION_HEADER: &str = "episode,survived,episodes,physiological_wellbeing,social_wellbeing,wasted_actions,reward,probes_expected";
 
 /// What to train.
 #[derive(Clone, Debug)]
@@ -272,16 +271,18 @@ pub fn train_run(
                 write_atomic(&checkpoints.join(checkpoint_name(r.episode)), &bytes)?;
             }
             if let Some(v) = validator.as_mut().filter(|_| validate) {
-                let s = v.check(r.episode, bytes)?;
+                let c = v.check(r.episode, bytes)?;
+                let s = &c.score;
                 validation_rows += &format!(
-                    "{},{},{},{},{},{},{}\n",
+                    "{},{},{},{},{},{},{},{}\n",
                     r.episode,
                     s.survived,
                     s.episodes,
                     s.mean.physiological_wellbeing,
                     s.mean.social_wellbeing,
                     s.mean.wasted_actions,
-                    s.mean.reward
+                    s.mean.reward,
+                    c.probes
                 );
                 write_atomic(&validation_path, validation_rows.as_bytes())?;
             }
@@ -311,9 +312,9 @@ pub fn train_run(
     let chosen = validator
         .as_mut()
         .and_then(|v| Some(v.checked.swap_remove(v.chosen()?)));
-    let selected_episode = chosen.as_ref().map(|c| c.0);
+    let selected_episode = chosen.as_ref().map(|c| c.episode);
     let bytes = match chosen {
-        Some((_, _, bytes)) => bytes,
+        Some(c) => c.bytes,
         None => learner.graph(&shift, &scale).to_onnx(&metadata),
     };
     // Written even after a failed write, so that what was learnt is kept

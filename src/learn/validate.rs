@@ -1,20 +1,32 @@
 //! The choice a run makes among its own checkpoints: each one plays the
-//! recipe's validation episodes, and the best by `policy select`'s order
-//! ([`crate::eval::best`]) becomes the run's policy.
+//! recipe's validation episodes and the probe states of `policy inspect`.
+//! The run's policy is the checkpoint that survives most of them, then
+//! gives the expected action on most probes, then is best by `policy
+//! select`'s order ([`crate::eval::best`]) (docs/decisions/0022).
 
 use super::hyper::Validation;
 use crate::env::{Env, EnvOptions};
+use crate::eval::sense::probes_expected;
 use crate::eval::{Floors, Score, best, run_episodes};
 use crate::model::Model;
 use crate::policy::onnx::{OnnxPolicy, PolicyError};
 use crate::world::SimConfig;
 use std::sync::Arc;
 
+/// A validated checkpoint.
+pub struct Checked {
+    pub episode: u32,
+    pub score: Score,
+    /// Probe states whose action a person would expect.
+    pub probes: usize,
+    pub bytes: Vec<u8>,
+}
+
 pub struct Validator {
     plan: Validation,
+    model: Arc<Model>,
     env: Env,
-    /// Every validated checkpoint: its episode, score and file.
-    pub checked: Vec<(u32, Score, Vec<u8>)>,
+    pub checked: Vec<Checked>,
 }
 
 impl Validator {
@@ -27,7 +39,8 @@ impl Validator {
         };
         Validator {
             plan,
-            env: Env::new(model, sim, options),
+            env: Env::new(model.clone(), sim, options),
+            model,
             checked: Vec::new(),
         }
     }
@@ -37,7 +50,7 @@ impl Validator {
     }
 
     /// Plays the policy file `bytes` (written after `episode` episodes).
-    pub fn check(&mut self, episode: u32, bytes: Vec<u8>) -> Result<Score, PolicyError> {
+    pub fn check(&mut self, episode: u32, bytes: Vec<u8>) -> Result<&Checked, PolicyError> {
         let mut policy = OnnxPolicy::from_bytes(&bytes, &format!("checkpoint {episode}"))?;
         let played = run_episodes(
             &mut self.env,
@@ -47,13 +60,75 @@ impl Validator {
             |_, _| {},
         );
         let score = Score::of(&played).expect("validation plays at least one episode");
-        self.checked.push((episode, score, bytes));
-        Ok(score)
+        let probes = probes_expected(&mut policy, &self.model);
+        self.checked.push(Checked {
+            episode,
+            score,
+            probes,
+            bytes,
+        });
+        Ok(self.checked.last().expect("just pushed"))
     }
 
     /// The chosen checkpoint's index in [`Self::checked`].
     pub fn chosen(&self) -> Option<usize> {
-        let scores: Vec<Score> = self.checked.iter().map(|c| c.1).collect();
-        best(&scores, &Floors::default())
+        choose(&self.checked)
+    }
+}
+
+/// Survival first (the one thing the robot cannot undo), then the probes:
+/// a wrong action in a state whose answer a person can tell weighs more
+/// than a tenth of a point of well-being.
+fn choose(checked: &[Checked]) -> Option<usize> {
+    let most_survived = checked.iter().map(|c| c.score.survived).max()?;
+    let survivors = || checked.iter().filter(|c| c.score.survived == most_survived);
+    let most_probes = survivors().map(|c| c.probes).max()?;
+    let (indices, scores): (Vec<usize>, Vec<Score>) = checked
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.score.survived == most_survived && c.probes == most_probes)
+        .map(|(i, c)| (i, c.score))
+        .unzip();
+    best(&scores, &Floors::default()).map(|k| indices[k])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::MeanSummary;
+
+    fn checked(episode: u32, survived: usize, probes: usize, phys: f64) -> Checked {
+        Checked {
+            episode,
+            score: Score {
+                episodes: 30,
+                survived,
+                mean: MeanSummary {
+                    reward: 0.0,
+                    steps: 3000.0,
+                    physiological_wellbeing: phys,
+                    social_wellbeing: 100.0,
+                    social_reward: 0.0,
+                    wasted_actions: 0.0,
+                },
+            },
+            probes,
+            bytes: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn survival_then_probes_then_wellbeing() {
+        let runs = [
+            checked(60, 29, 12, 99.0),
+            checked(65, 30, 11, 98.0),
+            checked(70, 30, 12, 97.0),
+            checked(75, 30, 12, 97.5),
+            checked(80, 30, 10, 99.5),
+        ];
+        assert_eq!(choose(&runs).map(|i| runs[i].episode), Some(75));
+        assert_eq!(choose(&runs[..3]).map(|i| runs[i].episode), Some(70));
+        assert_eq!(choose(&runs[..2]).map(|i| runs[i].episode), Some(65));
+        assert_eq!(choose(&[]), None);
     }
 }
