@@ -7,14 +7,17 @@
 #   deficits, not for keeping Mini well);
 # - invalid-action masking, in training and inside the exported graph;
 # - the run's own choice among its checkpoints, on validation episodes of
-#   its own (seeds 500000-500029, apart from evaluation and selection).
+#   its own (seeds 500000-500029, apart from evaluation and selection) and
+#   the probe states of `policy inspect`.
 episodes: 110
-# Exponent 1: Eq. 7 weighs the deficits of the five ideal-100 processes about
-# linearly while they are small, and sleep's linear weight here keeps the
-# sleep deaths away (exponent 2, and 2 for sleep and stress only, kept Mini
-# less well: models/README.md, "What was tried"). Scale 40 keeps the returns
-# inside the support below.
-reward: {drive: {exponent: 1, scale: 40}}
+# Exponent 1.1: Eq. 7 weighs the deficits of the five ideal-100 processes
+# about linearly while they are small, and a linear weight for sleep keeps the
+# sleep deaths away; the 0.1 above it makes one large need cost more than
+# several small ones, so the policy serves the large one first (the probe
+# states of `policy inspect`). Exponent 2, and exponents 1.25 and 1.5, kept
+# Mini less well (models/README.md, "What was tried"). Scale 42 keeps the
+# returns inside the support below.
+reward: {drive: {exponent: 1.1, scale: 42}}
 action_mask: true
 validation: {every: 5, from: 60, episodes: 30, seed: 500000}
 learning_rate: 5.0e-4

@@ -441,11 +441,10 @@ fn the_shipped_policy_wastes_no_action_anywhere() {
     assert!(old.wasted_percent > 10.0, "{}", old.wasted_percent);
 }
 
-/// The expected action on every probe state: the floor the shipped policy
-/// does not reach yet (it misses "wants to play, alone" and "wants affect,
-/// user present"; models/README.md, issue 17). Run with `--ignored`.
+/// The expected action on every probe state (models/README.md). The run
+/// chose its checkpoint partly on them, so this guards the file shipped,
+/// not the learner.
 #[test]
-#[ignore = "the shipped policy gives the expected action on 10 of 12 probes (models/README.md)"]
 fn the_shipped_policy_gives_the_expected_action_on_every_probe() {
     use mini_decision::eval::sense::judge;
     use mini_decision::model::Model;

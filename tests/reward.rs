@@ -52,13 +52,18 @@ const DRIVE: RewardKind = RewardKind::Drive {
 
 #[test]
 fn banking_pays_under_the_article_reward_and_not_under_the_drive() {
-    // Exponent 1 (scale 40) is the shipped recipe's drive.
-    let linear = RewardKind::Drive {
-        exponent: 1.0,
-        scale: 40.0,
+    // Exponent 1.1 (scale 42) is the shipped recipe's drive, 1 the one before.
+    let drive = |exponent, scale| RewardKind::Drive {
+        exponent,
+        scale,
         depleting_exponent: None,
     };
-    for (kind, banking_pays) in [(RewardKind::Article, true), (DRIVE, false), (linear, false)] {
+    for (kind, banking_pays) in [
+        (RewardKind::Article, true),
+        (DRIVE, false),
+        (drive(1.0, 40.0), false),
+        (drive(1.1, 42.0), false),
+    ] {
         let m = model(kind);
         let heuristic = play(&m, &mut Heuristic::new(&m));
         let banker = play(&m, &mut Banker(Heuristic::new(&m)));
