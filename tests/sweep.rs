@@ -123,3 +123,24 @@ fn a_sweep_runs_resumes_and_refuses_to_aggregate_what_is_missing() {
     let (_, trained) = sweep::run(&out, &sweep, again, &children, &stop).unwrap();
     assert_eq!(trained, 1);
 }
+
+#[test]
+fn a_sweep_may_grow_its_runs_but_not_change_otherwise() {
+    let out = scratch("grow");
+    let there = tiny_sweep();
+    let more = Sweep {
+        runs: 5,
+        ..tiny_sweep()
+    };
+    there.ensure_same(&there, &out).unwrap();
+    // Run k is seed k whatever the count: the finished runs stay valid.
+    there.ensure_same(&more, &out).unwrap();
+    let err = more.ensure_same(&there, &out).unwrap_err().to_string();
+    assert!(err.contains("runs: 5 there, 2 (a sweep may grow"), "{err}");
+    let longer = Sweep {
+        episodes: 3,
+        ..tiny_sweep()
+    };
+    let err = there.ensure_same(&longer, &out).unwrap_err().to_string();
+    assert!(err.contains("episodes: 2 there, 3 now"), "{err}");
+}

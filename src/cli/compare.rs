@@ -28,7 +28,7 @@ pub struct CompareArgs {
     #[arg(long, default_value_t = DEFAULT_MAX_STEPS)]
     max_steps: u32,
     /// The sweep's directory: OUT/<algo>/seed-<k>/ per run, then the table,
-    /// results.json and figures. Finished runs there are kept.
+    /// results.json and figures. Finished runs there are kept, and a later call may raise --runs.
     #[arg(long, required_unless_present = "aggregate_only")]
     out: Option<PathBuf>,
     /// Training runs at a time (each a `train` child process).
@@ -159,7 +159,12 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         sim_config_sha256: sim.sha256(),
     };
     match Sweep::load(out)? {
-        Some(there) => there.ensure_same(&sweep, out)?,
+        Some(there) => {
+            there.ensure_same(&sweep, out)?;
+            if sweep.runs > there.runs {
+                sweep.save(out)?;
+            }
+        }
         None => sweep.save(out)?,
     }
     sweep.write_hyper_files(out)?;

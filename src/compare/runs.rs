@@ -179,7 +179,9 @@ impl Sweep {
         Ok(())
     }
 
-    /// Fails, naming each difference, unless `other` asks for the same.
+    /// Fails, naming each difference, unless `other` asks for the same
+    /// sweep, or for it with more runs per algorithm: run k is seed k either
+    /// way, so the finished runs stay valid (the caller then saves `other`).
     pub fn ensure_same(&self, other: &Sweep, out: &Path) -> Result<()> {
         let mut diffs = String::new();
         let mut field = |name: &str, was: String, now: String| {
@@ -195,7 +197,13 @@ impl Sweep {
                 .join(",")
         };
         field("algos", names(self), names(other));
-        field("runs", self.runs.to_string(), other.runs.to_string());
+        if other.runs < self.runs {
+            field(
+                "runs",
+                self.runs.to_string(),
+                format!("{} (a sweep may grow, not shrink)", other.runs),
+            );
+        }
         field(
             "episodes",
             self.episodes.to_string(),
