@@ -24,7 +24,6 @@ pub struct Checked {
 
 pub struct Validator {
     plan: Validation,
-    model: Arc<Model>,
     env: Env,
     pub checked: Vec<Checked>,
 }
@@ -39,8 +38,7 @@ impl Validator {
         };
         Validator {
             plan,
-            env: Env::new(model.clone(), sim, options),
-            model,
+            env: Env::new(model, sim, options),
             checked: Vec::new(),
         }
     }
@@ -60,7 +58,7 @@ impl Validator {
             |_, _| {},
         );
         let score = Score::of(&played).expect("validation plays at least one episode");
-        let probes = probes_expected(&mut policy, &self.model);
+        let probes = probes_expected(&mut policy, self.env.model());
         self.checked.push(Checked {
             episode,
             score,
@@ -80,13 +78,12 @@ impl Validator {
 /// a wrong action in a state whose answer a person can tell weighs more
 /// than a tenth of a point of well-being.
 fn choose(checked: &[Checked]) -> Option<usize> {
-    let most_survived = checked.iter().map(|c| c.score.survived).max()?;
-    let survivors = || checked.iter().filter(|c| c.score.survived == most_survived);
-    let most_probes = survivors().map(|c| c.probes).max()?;
+    let first = |c: &Checked| (c.score.survived, c.probes);
+    let top = checked.iter().map(first).max()?;
     let (indices, scores): (Vec<usize>, Vec<Score>) = checked
         .iter()
         .enumerate()
-        .filter(|(_, c)| c.score.survived == most_survived && c.probes == most_probes)
+        .filter(|(_, c)| first(c) == top)
         .map(|(i, c)| (i, c.score))
         .unzip();
     best(&scores, &Floors::default()).map(|k| indices[k])
