@@ -23,7 +23,7 @@ discount: 1.0
 # (0..1000): what the rest of the episode would earn. A future that dies
 # forfeits it, so death weighs what it costs in the true return, -10 and the
 # rewards it forgoes, instead of -10 alone. The heuristic earns 0.345 a step
-# (1026.76 over 2973.8 steps, models/README.md).
+# (1026.76 over 2973.8 steps, docs/results/policy-history.md).
 tail_reward_per_step: 0.35
 # What acts after the candidate: heuristic, random or always:<action>.
 rollout_policy: heuristic

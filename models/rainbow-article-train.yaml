@@ -1,6 +1,6 @@
 # The hyperparameters that trained the shipped models/rainbow-article.onnx: the Rainbow
 # preset (config/algorithms/rainbow.yaml, where each choice is explained) plus
-# three additions, each measured in models/README.md and its decision note:
+# three additions, each measured in docs/results/policy-history.md and its decision note:
 # - a linear learning-rate decay (decision 0015). With a constant rate the
 #   greedy policy swings from one checkpoint to the next (one run, seed 0: 126
 #   to 295 of 300 selection episodes survived between episodes 100 and 200);

@@ -2,7 +2,7 @@
 # `mini-decision train --algo rainbow --hyper models/rainbow-train.yaml
 # --seed S --out DIR` is the whole run. It is the article-reward recipe
 # (models/rainbow-article-train.yaml: learning-rate decay, averaged greedy
-# policy, exploring starts; each measured there) plus decision 0022:
+# policy, exploring starts; each measured there) plus decisions 0022, 0025 and 0027:
 # - the drive-reduction reward instead of Eq. 5 (the bonus paid for milking
 #   deficits, not for keeping Mini well);
 # - invalid-action masking, in training and inside the exported graph;
@@ -15,7 +15,7 @@ episodes: 110
 # sleep deaths away; the 0.1 above it makes one large need cost more than
 # several small ones, so the policy serves the large one first (the probe
 # states of `policy inspect`). Exponent 2, and exponents 1.25 and 1.5, kept
-# Mini less well (models/README.md, "What was tried"). Scale 42 keeps the
+# Mini less well (docs/results/policy-history.md, "What was tried on the way"). Scale 42 keeps the
 # returns inside the support below.
 reward: {drive: {exponent: 1.1, scale: 42}}
 action_mask: true

@@ -2,7 +2,7 @@
 //! recipe's validation episodes and the probe states of `policy inspect`.
 //! The run's policy is the checkpoint that survives most of them, then
 //! gives the expected action on most probes, then is best by `policy
-//! select`'s order ([`crate::eval::best`]) (docs/decisions/0022).
+//! select`'s order ([`crate::eval::best`]) (docs/decisions/0027, the order 0026).
 
 use super::hyper::Validation;
 use crate::env::{Env, EnvOptions};

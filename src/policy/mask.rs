@@ -3,7 +3,7 @@
 //! policies, the user there to serve), as plain
 //! numbers that the learner applies in Rust and the exporter writes into the
 //! ONNX graph, so that every runtime that takes the argmax applies the same
-//! mask (decision 0022).
+//! mask (decision 0025).
 
 use crate::model::{Action, AgendaKind, Model, Need};
 

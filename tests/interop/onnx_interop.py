@@ -6,7 +6,7 @@
 2. A policy built by hand with the `onnx` package under the contract (MatMul +
    Add + Relu, opset 17: a graph of other ops than our exporter's Gemm) loads
    in `policy inspect`. What torch.onnx.export really writes (Gemm, and
-   intermediate shapes with a symbolic batch) is covered by tests/onnx.rs and
+   intermediate shapes with a symbolic batch) is covered by tests/it/onnx.rs and
    python/examples/train_dqn.py.
 3. Malformed files are refused with a clear message and a non-zero exit.
 
