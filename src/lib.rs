@@ -1,7 +1,9 @@
 //! mini-decision: the decision-making brain of the Mini social robot.
 //!
-//! From the bottom up (`tests/layers.rs` checks that no module uses one
+//! From the bottom up (`tests/it/layers.rs` checks that no module uses one
 //! above it):
+//! - [`config`]: reading configuration files (strict YAML, bounded, errors
+//!   that name the key);
 //! - [`model`]: the motivational model (pure data and arithmetic);
 //! - [`msg`]: the ROS 2 messages, their CDR encoding and `.msg` schemas, the
 //!   topic names (no DDS);
@@ -49,6 +51,7 @@ pub mod bag;
 pub mod clock;
 #[cfg(feature = "full")]
 pub mod compare;
+pub mod config;
 #[cfg(feature = "robot")]
 pub mod decision;
 pub mod env;

@@ -56,7 +56,7 @@ pub struct CompareArgs {
     #[arg(long, default_value = baselines::DEFAULT, conflicts_with = "aggregate_only")]
     baselines: String,
     /// TrueType font for the figures (default: $MINI_DECISION_FONT, then
-    /// DejaVu Sans or similar from the system).
+    /// the embedded DejaVu Sans).
     #[arg(long, value_name = "FILE")]
     font: Option<PathBuf>,
     /// Hyperparameters for one algorithm instead of its preset, as
@@ -105,7 +105,7 @@ fn parse_hyper(given: &[String], algos: &[Algo]) -> Result<BTreeMap<String, Stri
         let hp = algo
             .hyper_from_file(Path::new(file))
             .with_context(|| format!("--hyper {g}"))?;
-        let text = serde_yaml::to_string(&hp)?;
+        let text = yaml_serde::to_string(&hp)?;
         ensure!(
             hyper.insert(algo.name().to_string(), text).is_none(),
             "--hyper is given twice for {algo}"

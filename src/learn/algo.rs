@@ -1,7 +1,7 @@
 //! The algorithms by name, with their presets.
 
 use super::hyper::{Hyper, PpoHyper, SacHyper, ValueHyper};
-use crate::model::config::{ConfigError, read_file};
+use crate::config::{ConfigError, read_file};
 use std::fmt;
 use std::path::Path;
 use std::str::FromStr;

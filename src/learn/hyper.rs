@@ -2,7 +2,7 @@
 //! `config/algorithms/<algo>.yaml`.
 
 use super::schedule::Linear;
-use crate::model::config::{ConfigError, parse_validated, read_file};
+use crate::config::{ConfigError, parse_validated, read_file};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -47,11 +47,11 @@ mod target_update_form {
     use serde::{Deserialize, Deserializer, Serializer};
 
     pub fn serialize<S: Serializer>(t: &TargetUpdate, s: S) -> Result<S::Ok, S::Error> {
-        serde_yaml::with::singleton_map::serialize(t, s)
+        yaml_serde::with::singleton_map::serialize(t, s)
     }
 
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<TargetUpdate, D::Error> {
-        let v = serde_yaml::Value::deserialize(d)?;
+        let v = yaml_serde::Value::deserialize(d)?;
         if let Some(x) = v.as_f64() {
             let hint = if x < 1.0 {
                 format!("{{polyak: {x}}}")
@@ -63,7 +63,7 @@ mod target_update_form {
                  update) or {{copy_every: N}} (a copy every N updates)"
             )));
         }
-        serde_yaml::with::singleton_map::deserialize(v).map_err(D::Error::custom)
+        yaml_serde::with::singleton_map::deserialize(v).map_err(D::Error::custom)
     }
 }
 
@@ -115,7 +115,7 @@ pub struct ValueHyper {
     /// best on validation episodes of its own becomes `policy.onnx`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub validation: Option<Validation>,
-    /// Optional invalid-action masking (decision 0022): exploration, the
+    /// Optional invalid-action masking (decision 0025): exploration, the
     /// greedy action and the bootstrap target consider only the actions
     /// whose needs hold, and the exported graph carries the same mask.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
@@ -126,7 +126,7 @@ pub struct ValueHyper {
     #[serde(
         default,
         skip_serializing_if = "Option::is_none",
-        with = "serde_yaml::with::singleton_map"
+        with = "yaml_serde::with::singleton_map"
     )]
     pub reward: Option<crate::model::RewardKind>,
     pub adam_eps: f64,
@@ -206,7 +206,7 @@ impl ValueHyper {
     }
 
     fn validate(&self) -> Result<(), (String, String)> {
-        let mut c = crate::model::config::Checks::default();
+        let mut c = crate::config::Checks::default();
         c.range("learning_rate", self.learning_rate, 1e-9, 10.0);
         if let Some(d) = &self.learning_rate_decay {
             c.range("learning_rate_decay.end", d.end, 1e-9, self.learning_rate);
@@ -299,7 +299,7 @@ pub struct PpoHyper {
 
 impl PpoHyper {
     fn validate(&self) -> Result<(), (String, String)> {
-        let mut c = crate::model::config::Checks::default();
+        let mut c = crate::config::Checks::default();
         c.range("learning_rate", self.learning_rate, 1e-9, 10.0);
         c.range(
             "critic_learning_rate",
@@ -368,7 +368,7 @@ pub struct SacHyper {
 
 impl SacHyper {
     fn validate(&self) -> Result<(), (String, String)> {
-        let mut c = crate::model::config::Checks::default();
+        let mut c = crate::config::Checks::default();
         c.range("learning_rate", self.learning_rate, 1e-9, 10.0);
         c.range(
             "critic_learning_rate",
@@ -402,7 +402,7 @@ impl SacHyper {
     }
 }
 
-fn check_hidden(c: &mut crate::model::config::Checks, hidden: &[usize]) {
+fn check_hidden(c: &mut crate::config::Checks, hidden: &[usize]) {
     if hidden.is_empty() || hidden.contains(&0) {
         c.fail(
             "hidden",
@@ -518,7 +518,7 @@ mod tests {
         let rainbow = ValueHyper::from_yaml(Algo::Rainbow.preset_yaml(), "rainbow.yaml").unwrap();
         assert_eq!(rainbow.target_update, TargetUpdate::CopyEvery(100));
         // Written back as it is read (hyperparameters.yaml of a run).
-        let again = serde_yaml::to_string(&rainbow).unwrap();
+        let again = yaml_serde::to_string(&rainbow).unwrap();
         assert!(
             again.contains("target_update:\n  copy_every: 100\n"),
             "{again}"

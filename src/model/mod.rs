@@ -8,7 +8,8 @@
 pub mod config;
 mod types;
 
-pub use config::{ConfigError, ModelConfig, RewardKind, Weighting};
+pub use crate::config::ConfigError;
+pub use config::{ModelConfig, RewardKind, Weighting};
 pub use types::{
     Action, AgendaEvent, AgendaKind, Need, Priority, Process, Stimulus, UnknownAction,
 };

@@ -5,8 +5,8 @@
 //! an upper bound for the learned policies and cannot run on the robot.
 
 use super::{Agent, Baseline, Policy};
+use crate::config::{Checks, ConfigError, parse_validated, read_file};
 use crate::env::Env;
-use crate::model::config::{Checks, ConfigError, parse_validated, read_file};
 use crate::model::{Action, Model, Need, Process, State};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -142,19 +142,19 @@ pub fn declare(
         }))
 }
 
-fn to_param(v: &serde_yaml::Value) -> ParameterValue {
+fn to_param(v: &yaml_serde::Value) -> ParameterValue {
     match v {
-        serde_yaml::Value::Bool(b) => ParameterValue::Boolean(*b),
-        serde_yaml::Value::Number(n) if n.is_i64() => {
+        yaml_serde::Value::Bool(b) => ParameterValue::Boolean(*b),
+        yaml_serde::Value::Number(n) if n.is_i64() => {
             ParameterValue::Integer(n.as_i64().unwrap_or(0))
         }
-        serde_yaml::Value::Number(n) => ParameterValue::Double(n.as_f64().unwrap_or(f64::NAN)),
-        serde_yaml::Value::String(s) => ParameterValue::String(s.clone()),
+        yaml_serde::Value::Number(n) => ParameterValue::Double(n.as_f64().unwrap_or(f64::NAN)),
+        yaml_serde::Value::String(s) => ParameterValue::String(s.clone()),
         _ => ParameterValue::NotSet,
     }
 }
 
-fn to_yaml(v: &ParameterValue) -> Option<serde_yaml::Value> {
+fn to_yaml(v: &ParameterValue) -> Option<yaml_serde::Value> {
     Some(match v {
         ParameterValue::Boolean(b) => (*b).into(),
         ParameterValue::Integer(i) => (*i).into(),

@@ -2,13 +2,13 @@
 //! (`config/node.yaml`: `mini_decision: ros__parameters: ...`) and `-p`
 //! overrides, in that order, checked before the node starts.
 
+use crate::config::MAX_CONFIG_BYTES;
 use crate::decision::InputConfig;
-use crate::model::config::MAX_CONFIG_BYTES;
 use crate::msg::Topics;
 use serde::{Deserialize, Serialize};
-use serde_yaml::{Mapping, Value};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
+use yaml_serde::{Mapping, Value};
 
 /// Every parameter of the node. Names are the ROS parameter names
 /// (`topics.faces` for the nested ones).
@@ -97,9 +97,9 @@ impl NodeConfig {
         overrides: &[(String, String)],
         node_fqn: &str,
     ) -> Result<NodeConfig, ParamsError> {
-        let mut tree = serde_yaml::to_value(NodeConfig::default()).expect("plain data");
+        let mut tree = yaml_serde::to_value(NodeConfig::default()).expect("plain data");
         for path in files {
-            let text = crate::model::config::read_bounded(path, MAX_CONFIG_BYTES).map_err(|e| {
+            let text = crate::config::read_bounded(path, MAX_CONFIG_BYTES).map_err(|e| {
                 ParamsError::File {
                     path: path.clone(),
                     problem: e.to_string(),
@@ -112,7 +112,7 @@ impl NodeConfig {
             merge(&mut tree, params);
         }
         for (name, value) in overrides {
-            let v: Value = serde_yaml::from_str(value).map_err(|e| ParamsError::Value {
+            let v: Value = yaml_serde::from_str(value).map_err(|e| ParamsError::Value {
                 name: name.clone(),
                 problem: format!("`{value}` is not a YAML value: {e}"),
             })?;
@@ -124,14 +124,14 @@ impl NodeConfig {
     /// This configuration with one parameter (dotted name) changed, checked
     /// as a file would be.
     pub fn with_param(&self, name: &str, value: Value) -> Result<NodeConfig, ParamsError> {
-        let mut tree = serde_yaml::to_value(self).expect("plain data");
+        let mut tree = yaml_serde::to_value(self).expect("plain data");
         set_dotted(&mut tree, name, value);
         Self::from_tree(tree)
     }
 
     fn from_tree(tree: Value) -> Result<NodeConfig, ParamsError> {
         check_names_and_types(&tree)?;
-        let cfg: NodeConfig = serde_yaml::from_value(tree).map_err(|e| ParamsError::Value {
+        let cfg: NodeConfig = yaml_serde::from_value(tree).map_err(|e| ParamsError::Value {
             name: "(file)".into(),
             problem: e.to_string(),
         })?;
@@ -246,7 +246,7 @@ impl NodeConfig {
         let mut out = Vec::new();
         flatten(
             "",
-            &serde_yaml::to_value(self).expect("plain data"),
+            &yaml_serde::to_value(self).expect("plain data"),
             &mut out,
         );
         out
@@ -303,7 +303,7 @@ fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
 /// name, its base name, or the `/**` wildcard, merged in that order of
 /// precedence (most specific last).
 fn params_for(text: &str, node_fqn: &str) -> Result<Value, String> {
-    let doc: Value = serde_yaml::from_str(text).map_err(|e| e.to_string())?;
+    let doc: Value = yaml_serde::from_str(text).map_err(|e| e.to_string())?;
     let Value::Mapping(top) = doc else {
         return Err("expected a mapping of node names".into());
     };
@@ -470,7 +470,7 @@ mod tests {
     #[test]
     fn parameters_that_could_starve_the_node_are_bounded() {
         let base = NodeConfig::default();
-        let refused = |name: &str, v: serde_yaml::Value| {
+        let refused = |name: &str, v: yaml_serde::Value| {
             let e = base.with_param(name, v).unwrap_err().to_string();
             assert!(e.contains(name), "{e}");
         };

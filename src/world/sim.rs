@@ -2,7 +2,7 @@
 //! and dark periods, agenda events, and the chances that actions succeed.
 
 use super::World;
-use crate::model::config::{Checks, ConfigError, parse_validated, read_file};
+use crate::config::{Checks, ConfigError, parse_validated, read_file};
 use crate::model::{Action, AgendaEvent, AgendaKind, Model, Perception, Priority, State};
 use rand::distr::Bernoulli;
 use rand::{RngExt, SeedableRng};
