@@ -8,6 +8,7 @@ pub mod baselines;
 pub mod plot;
 pub mod report;
 pub mod runs;
+pub mod shell;
 pub mod sweep;
 
 use serde::Serialize;

@@ -3,8 +3,9 @@
 //! sample standard deviation of the smoothed per-run curves; each baseline
 //! a dashed flat line at its mean over episodes.
 //!
-//! Text needs a TrueType font. None is bundled: one is read at run time from
-//! `--font`, `MINI_DECISION_FONT` or the usual system places.
+//! Text is drawn in DejaVu Sans, embedded in the binary (the `dejavu`
+//! crate), so figures need no system font; `--font` or `MINI_DECISION_FONT`
+//! picks another TrueType file.
 
 use super::baselines::BaselineData;
 use super::{AlgoStats, Metric};
@@ -15,18 +16,6 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 pub const FONT_ENV: &str = "MINI_DECISION_FONT";
-
-/// Where Linux distributions, macOS and Windows keep a sans-serif font.
-const SYSTEM_FONTS: [&str; 8] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu-sans-fonts/DejaVuSans.ttf",
-    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-    "/System/Library/Fonts/Supplemental/Arial.ttf",
-    "/Library/Fonts/Arial.ttf",
-    "C:\\Windows\\Fonts\\arial.ttf",
-];
 
 /// The four figures: file name, metric, the article's caption.
 pub const FIGURES: [(&str, Metric, &str); 4] = [
@@ -48,42 +37,42 @@ pub const FIGURES: [(&str, Metric, &str); 4] = [
     ),
 ];
 
-static FONT: OnceLock<PathBuf> = OnceLock::new();
+/// The font the figures use: a file, or the embedded DejaVu Sans.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum FontSource {
+    Embedded,
+    File(PathBuf),
+}
 
-/// Finds a font (`explicit`, else `$MINI_DECISION_FONT`, else the system's)
-/// and registers it for the figures; once per process.
-pub fn load_font(explicit: Option<&Path>) -> Result<&'static Path> {
-    if let Some(p) = FONT.get() {
-        return Ok(p);
+static FONT: OnceLock<FontSource> = OnceLock::new();
+
+/// Registers the figures' font (`explicit`, else `$MINI_DECISION_FONT`, else
+/// the embedded one); once per process.
+pub fn load_font(explicit: Option<&Path>) -> Result<&'static FontSource> {
+    if let Some(f) = FONT.get() {
+        return Ok(f);
     }
-    let chosen: PathBuf = match explicit
+    let chosen = explicit
         .map(Path::to_path_buf)
-        .or_else(|| std::env::var_os(FONT_ENV).map(PathBuf::from))
-    {
+        .or_else(|| std::env::var_os(FONT_ENV).map(PathBuf::from));
+    let (source, bytes): (FontSource, &'static [u8]) = match chosen {
         Some(p) => {
             if !p.is_file() {
                 bail!("font {} not found", p.display());
             }
-            p
+            let bytes = std::fs::read(&p).with_context(|| format!("reading {}", p.display()))?;
+            // plotters keeps fonts for the life of the process.
+            (FontSource::File(p), Box::leak(bytes.into_boxed_slice()))
         }
-        None => SYSTEM_FONTS
-            .iter()
-            .map(PathBuf::from)
-            .find(|p| p.is_file())
-            .ok_or_else(|| {
-                anyhow!(
-                    "no font for the figures: none of {} exists; pass --font FILE.ttf or set \
-                     {FONT_ENV} (on Debian or Ubuntu: apt-get install fonts-dejavu-core)",
-                    SYSTEM_FONTS.join(", ")
-                )
-            })?,
+        None => (FontSource::Embedded, dejavu::sans::regular()),
     };
-    let bytes = std::fs::read(&chosen).with_context(|| format!("reading {}", chosen.display()))?;
-    // plotters keeps fonts for the life of the process.
-    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-    plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
-        .map_err(|_| anyhow!("{} is not a TrueType/OpenType font", chosen.display()))?;
-    Ok(FONT.get_or_init(|| chosen))
+    plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).map_err(|_| {
+        match &source {
+            FontSource::File(p) => anyhow!("{} is not a TrueType/OpenType font", p.display()),
+            FontSource::Embedded => anyhow!("the embedded font does not load"),
+        }
+    })?;
+    Ok(FONT.get_or_init(|| source))
 }
 
 /// Draws one figure for `metric` to `path`. [`load_font`] must have run.

@@ -7,7 +7,8 @@ use super::RunData;
 use crate::files::write_atomic;
 use crate::learn::algo::Algo;
 use crate::learn::hyper::Hyper;
-use crate::learn::run::{METRICS_HEADER, RunSpec, RunSummary};
+use crate::learn::metrics_csv;
+use crate::learn::run::{RunSpec, RunSummary};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -144,12 +145,12 @@ impl Sweep {
             self.runs,
             self.episodes,
             self.max_steps,
-            super::sweep::shell_quote(&out.display().to_string())
+            super::shell::word(&out.display().to_string())
         );
         for algo in &self.algos {
             if let Some(p) = self.hyper_file(out, *algo) {
                 let arg = format!("{}={}", algo.name(), p.display());
-                let _ = write!(line, " --hyper {}", super::sweep::shell_quote(&arg));
+                let _ = write!(line, " --hyper {}", super::shell::word(&arg));
             }
         }
         line
@@ -163,7 +164,7 @@ impl Sweep {
         let text =
             fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
         let sweep: Sweep =
-            serde_yaml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+            yaml_serde::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
         sweep
             .check()
             .with_context(|| format!("checking {}", path.display()))?;
@@ -174,7 +175,7 @@ impl Sweep {
         fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         write_atomic(
             &out.join(SWEEP_FILE),
-            serde_yaml::to_string(self)?.as_bytes(),
+            yaml_serde::to_string(self)?.as_bytes(),
         )?;
         Ok(())
     }
@@ -330,11 +331,11 @@ fn read_run(sweep: &Sweep, spec: &RunSpec) -> Result<RunData> {
 
     let hyper_text = fs::read_to_string(dir.join("hyperparameters.yaml"))
         .context("reading hyperparameters.yaml")?;
-    let effective: serde_yaml::Value =
-        serde_yaml::from_str(&hyper_text).context("parsing hyperparameters.yaml")?;
+    let effective: yaml_serde::Value =
+        yaml_serde::from_str(&hyper_text).context("parsing hyperparameters.yaml")?;
     let max_steps = effective
         .get("max_steps")
-        .and_then(serde_yaml::Value::as_u64)
+        .and_then(yaml_serde::Value::as_u64)
         .context("hyperparameters.yaml has no max_steps")?;
     want(
         "max_steps",
@@ -343,7 +344,7 @@ fn read_run(sweep: &Sweep, spec: &RunSpec) -> Result<RunData> {
     )?;
     // Both sides through YAML text, as `train` writes it, so that number
     // formatting cannot make equal values differ.
-    let preset: serde_yaml::Value = serde_yaml::from_str(&serde_yaml::to_string(&spec.hyper)?)?;
+    let preset: yaml_serde::Value = yaml_serde::from_str(&yaml_serde::to_string(&spec.hyper)?)?;
     if effective.get("hyperparameters") != Some(&preset) {
         bail!(
             "its hyperparameters differ from the sweep's, {}",
@@ -370,37 +371,10 @@ fn read_run(sweep: &Sweep, spec: &RunSpec) -> Result<RunData> {
     })
 }
 
-/// The four metrics and the social reward of each row, checking the header
-/// and that episodes run 1, 2, 3, ...
+/// The four metrics and the social reward of each row of `metrics.csv`.
 pub fn parse_metrics(csv: &str) -> Result<Vec<[f64; 5]>> {
-    let mut lines = csv.lines();
-    let header = lines.next().unwrap_or_default();
-    if header != METRICS_HEADER {
-        bail!("header is `{header}`, expected `{METRICS_HEADER}`");
-    }
-    let columns = METRICS_HEADER.split(',').count();
-    lines
-        .enumerate()
-        .map(|(i, line)| {
-            let row = i + 2;
-            let fields: Vec<&str> = line.split(',').collect();
-            if fields.len() != columns {
-                bail!("line {row} has {} fields, expected {columns}", fields.len());
-            }
-            let num = |k: usize| -> Result<f64> {
-                let v: f64 = fields[k]
-                    .trim()
-                    .parse()
-                    .with_context(|| format!("line {row}: `{}` is not a number", fields[k]))?;
-                if !v.is_finite() {
-                    bail!("line {row}: {v} is not finite");
-                }
-                Ok(v)
-            };
-            if num(0)? != (i + 1) as f64 {
-                bail!("line {row} is episode {}, expected {}", fields[0], i + 1);
-            }
-            Ok([num(1)?, num(2)?, num(3)?, num(4)?, num(5)?])
-        })
-        .collect()
+    Ok(metrics_csv::read(csv)?
+        .iter()
+        .map(metrics_csv::MetricsRow::comparison_metrics)
+        .collect())
 }

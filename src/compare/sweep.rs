@@ -10,6 +10,7 @@
 use super::baselines;
 use super::report::Report;
 use super::runs::{RunState, Sweep, check_run};
+use super::shell;
 use super::{AlgoStats, Metric, aggregate};
 use crate::files::write_atomic;
 use crate::learn::algo::Algo;
@@ -259,7 +260,7 @@ pub fn write_plan(
         .map(|spec| {
             format!(
                 "mini-decision {}\n",
-                shell_line(&train_args(
+                shell::line(&train_args(
                     spec,
                     sweep.hyper_file(out, spec.algo),
                     config_args
@@ -278,31 +279,13 @@ pub fn write_plan(
         a.extend(config_args.iter().cloned());
         lines.push_str(&format!(
             "mini-decision {} > {}\n",
-            shell_line(&a),
-            shell_quote(&baselines::path(out, name).display().to_string())
+            shell::line(&a),
+            shell::word(&baselines::path(out, name).display().to_string())
         ));
     }
     let path = out.join("commands.txt");
     write_atomic(&path, lines.as_bytes())?;
     Ok(path)
-}
-
-fn shell_line(args: &[String]) -> String {
-    args.iter()
-        .map(|a| shell_quote(a))
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
-/// `s` as one POSIX shell word: as it is when it holds only safe
-/// characters, single-quoted otherwise.
-pub fn shell_quote(s: &str) -> String {
-    let safe = |c: char| c.is_ascii_alphanumeric() || "_-./=:,+@%".contains(c);
-    if !s.is_empty() && s.chars().all(safe) {
-        s.to_string()
-    } else {
-        format!("'{}'", s.replace('\'', "'\\''"))
-    }
 }
 
 struct Outcome {

@@ -4,6 +4,7 @@ pub mod algo;
 pub mod cartpole;
 pub mod distributional;
 pub mod hyper;
+pub mod metrics_csv;
 pub mod nets;
 pub mod offpolicy;
 pub mod ppo;

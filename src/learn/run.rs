@@ -4,6 +4,7 @@
 
 use super::algo::Algo;
 use super::hyper::{Hyper, ValueHyper};
+use super::metrics_csv::{MetricsRow, MetricsWriter};
 use super::offpolicy::{Budget, EpisodeRecord, Snapshot, train_value};
 use super::ppo::train_ppo;
 use super::sac::train_sac;
@@ -17,13 +18,10 @@ use crate::world::sim::Init;
 use anyhow::{Context, Result};
 use serde::Serialize;
 use std::fs::{self, File};
-use std::io::{BufWriter, Write};
+use std::io::BufWriter;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-
-pub const METRICS_HEADER: &str =
-    "episode,reward,steps,physiological_wellbeing,social_wellbeing,social_reward,env_steps,wall_s";
 
 pub const VALIDATION_HEADER: &str = "episode,survived,episodes,physiological_wellbeing,social_wellbeing,wasted_actions,reward,probes_expected";
 
@@ -80,21 +78,6 @@ pub struct Last10 {
     pub physiological_wellbeing: f64,
     pub social_wellbeing: f64,
     pub social_reward: f64,
-}
-
-fn csv_row(r: &EpisodeRecord) -> String {
-    let m = r.metrics.expect("Mini episodes carry metrics");
-    format!(
-        "{},{},{},{},{},{},{},{:.3}",
-        r.episode,
-        r.reward,
-        r.steps,
-        m.physiological_wellbeing,
-        m.social_wellbeing,
-        m.social_reward,
-        r.env_steps,
-        r.wall_s
-    )
 }
 
 /// `checkpoints/`' file name of the policy after `episode` episodes.
@@ -193,13 +176,13 @@ pub fn train_run(
     };
     write_atomic(
         &spec.out.join("hyperparameters.yaml"),
-        serde_yaml::to_string(&effective)?.as_bytes(),
+        yaml_serde::to_string(&effective)?.as_bytes(),
     )?;
     let csv_path = spec.out.join("metrics.csv");
-    let mut csv = BufWriter::new(
+    let mut csv = MetricsWriter::new(BufWriter::new(
         File::create(&csv_path).with_context(|| format!("creating {}", csv_path.display()))?,
-    );
-    writeln!(csv, "{METRICS_HEADER}")?;
+    ))
+    .with_context(|| format!("writing {}", csv_path.display()))?;
 
     let init = match &spec.hyper {
         Hyper::Value(hp) => hp.initial_deficit_max,
@@ -255,8 +238,9 @@ pub fn train_run(
     }
     let mut validation_rows = String::from(VALIDATION_HEADER) + "\n";
     let mut record = |r: &EpisodeRecord, learner: &dyn Snapshot| {
-        let res = writeln!(csv, "{}", csv_row(r))
-            .and_then(|_| csv.flush())
+        let row = MetricsRow::of(r).expect("Mini episodes carry metrics");
+        let res = csv
+            .write(&row)
             .with_context(|| format!("writing {}", csv_path.display()));
         let checkpoint = spec.checkpoint_every.is_some_and(|k| r.episode % k == 0);
         let validate = validator.as_ref().is_some_and(|v| v.due(r.episode));

@@ -5,6 +5,7 @@
 //! bags and the node all build on it.
 
 pub mod cdr;
+pub mod lifecycle;
 pub mod schema;
 mod types;
 

@@ -1,79 +1,15 @@
 //! The managed lifecycle of a ROS 2 node, as rclcpp_lifecycle serves it:
-//! the states and transitions of the standard state machine, and the
-//! `lifecycle_msgs` types its services and `transition_event` speak. The
-//! machine here is pure; the node (`node.rs`) runs the callbacks.
+//! the states and transitions of the standard state machine. Its messages
+//! (`lifecycle_msgs`) are in [`crate::msg::lifecycle`]. The machine here is
+//! pure; the node (`node/transitions.rs`) runs the callbacks.
 
-use serde::{Deserialize, Serialize};
+pub use crate::msg::lifecycle::{
+    ChangeStateRequest, ChangeStateResponse, Empty, GetAvailableStatesResponse,
+    GetAvailableTransitionsResponse, GetStateResponse, State, Transition, TransitionDescription,
+    TransitionEvent,
+};
 
-/// `lifecycle_msgs/msg/State`.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct State {
-    pub id: u8,
-    pub label: String,
-}
-
-/// `lifecycle_msgs/msg/Transition`.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Transition {
-    pub id: u8,
-    pub label: String,
-}
-
-/// `lifecycle_msgs/msg/TransitionDescription`.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct TransitionDescription {
-    pub transition: Transition,
-    pub start_state: State,
-    pub goal_state: State,
-}
-
-/// `lifecycle_msgs/msg/TransitionEvent`, on `~/transition_event`.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct TransitionEvent {
-    /// Nanoseconds (ROS time).
-    pub timestamp: u64,
-    pub transition: Transition,
-    pub start_state: State,
-    pub goal_state: State,
-}
-
-/// The request of a service without fields: ROS IDL gives an empty
-/// structure this one byte.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Empty {
-    pub structure_needs_at_least_one_member: u8,
-}
-
-/// `lifecycle_msgs/srv/ChangeState`.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ChangeStateRequest {
-    pub transition: Transition,
-}
-
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ChangeStateResponse {
-    pub success: bool,
-}
-
-/// `lifecycle_msgs/srv/GetState`.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct GetStateResponse {
-    pub current_state: State,
-}
-
-/// `lifecycle_msgs/srv/GetAvailableStates`.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct GetAvailableStatesResponse {
-    pub available_states: Vec<State>,
-}
-
-/// `lifecycle_msgs/srv/GetAvailableTransitions` (also the type of
-/// `~/get_transition_graph`).
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct GetAvailableTransitionsResponse {
-    pub available_transitions: Vec<TransitionDescription>,
-}
-
+// Services of ros2-client take only its `Message` types.
 impl ros2_client::Message for TransitionEvent {}
 impl ros2_client::Message for Empty {}
 impl ros2_client::Message for ChangeStateRequest {}

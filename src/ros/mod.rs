@@ -13,7 +13,7 @@ pub mod dds;
 pub mod diagnostics;
 pub mod distro;
 pub mod lifecycle;
-mod memory;
+pub(crate) mod memory;
 pub mod node;
 pub mod param_services;
 pub mod params;

@@ -6,27 +6,24 @@
 //! those lives in a module of its own; this one is the loop that joins them.
 
 use super::args::RosArgs;
-use super::dds::{
-    self, DiscoveryRange, advertise, command_qos, reliable_qos, sensor_qos, subscribe,
-};
-use super::diagnostics::{Gaps, Latencies, diagnostics};
+use super::dds::{self, DiscoveryRange, subscribe};
 use super::distro;
 use super::lifecycle::{self, Lifecycle};
 use super::param_services::{self, Change};
 use super::params::NodeConfig;
 use super::services::{self, LifecycleServices, ParameterServices, Replies};
 use super::state_file::{Saver, restore};
-use super::ticker::{SimTick, SimTicker, Ticker};
+use super::ticker::{SimTicker, Ticker};
 use crate::bag::recorder::{Recorder, RecorderConfig};
 use crate::clock::wall_ns;
-use crate::decision::{DecisionLoop, Input, TickOutput, ValuePolicy};
+use crate::decision::{DecisionLoop, Input, ValuePolicy};
 use crate::model::{Model, ModelConfig};
-use crate::msg::{self, Topics};
+use crate::msg;
 use anyhow::Result;
 use futures::StreamExt;
+use ros2_client::NodeName;
 use ros2_client::log::LogLevel;
 use ros2_client::rosout::RosoutRaw;
-use ros2_client::{NodeName, Publisher};
 use serde::Serialize;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -34,10 +31,14 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
 
+mod io;
 mod policies;
+mod running;
 mod transitions;
 
-use policies::{Probation, load_policies};
+use io::{Outputs, subscribe_inputs};
+use policies::load_policies;
+use running::{Health, Persist, PolicyWatch, Ros, Running, Schedule};
 
 pub const NODE_NAME: &str = "mini_decision";
 
@@ -70,50 +71,6 @@ pub struct RunSummary {
     pub inputs_rejected: u64,
     pub commands: u64,
     pub policy_id: String,
-}
-
-type Sub<T> = ros2_client::Subscription<T>;
-type InputSubscriptions = (
-    Sub<msg::Detection2DArray>,
-    Sub<msg::Illuminance>,
-    Sub<msg::Touch>,
-    Sub<msg::AgendaEvent>,
-);
-
-/// The four input subscriptions (`t`: resolved and remapped names).
-fn subscribe_inputs(node: &mut ros2_client::Node, t: &Topics) -> Result<InputSubscriptions> {
-    let name = dds::parse_name;
-    Ok((
-        subscribe(node, &name(&t.faces)?, msg::FACES_TYPE, sensor_qos())?,
-        subscribe(node, &name(&t.light)?, msg::LIGHT_TYPE, sensor_qos())?,
-        // A press is an event, not a reading: touch and agenda events must
-        // not be lost (reliable, with a queue).
-        subscribe(node, &name(&t.touch)?, msg::TOUCH_TYPE, reliable_qos(32))?,
-        subscribe(node, &name(&t.agenda)?, msg::AGENDA_TYPE, reliable_qos(32))?,
-    ))
-}
-
-struct Outputs {
-    action: Publisher<msg::ActionCommand>,
-    state: Publisher<msg::DecisionState>,
-    diagnostics: Publisher<msg::DiagnosticArray>,
-}
-
-impl Outputs {
-    /// `t`: resolved and remapped names.
-    fn advertise(
-        node: &mut ros2_client::Node,
-        t: &Topics,
-        diagnostics: &ros2_client::Name,
-    ) -> Result<Outputs> {
-        let name = dds::parse_name;
-        Ok(Outputs {
-            // Latched: a behaviour layer that joins late gets the command.
-            action: advertise(node, &name(&t.action)?, msg::ACTION_TYPE, command_qos())?,
-            state: advertise(node, &name(&t.state)?, msg::STATE_TYPE, reliable_qos(10))?,
-            diagnostics: advertise(node, diagnostics, msg::DIAGNOSTICS_TYPE, reliable_qos(10))?,
-        })
-    }
 }
 
 /// Runs the node until `shutdown` resolves (or `max_ticks`).
@@ -261,34 +218,38 @@ pub async fn run(
     };
     let mut shutdown = std::pin::pin!(shutdown);
     let mut r = Running {
-        live: Live {
-            ticker: Ticker::new(cfg.tick_period()),
-            diag_every: Duration::from_secs_f64(cfg.diagnostics_period_s),
-            save_every: cfg.save_every_ticks as u64,
-        },
         lp,
         life: Lifecycle::Unconfigured,
-        loaded_at_start: true,
-        transition_events,
-        sim_time: cfg.use_sim_time.then(|| SimTicker::new(cfg.tick_period())),
-        node: &node,
-        restoring,
-        alarm,
-        probation: None,
-        recorder,
-        topics,
-        out,
-        shared,
-        saver: Saver::spawn(state_path),
-        model_hash,
-        node_name: &node_name,
-        status_line: opts.status_line,
-        say: &say,
-        last_diag: Instant::now(),
-        safe_sent: None,
-        gaps: Gaps::default(),
-        latencies: Latencies::default(),
-        summary: RunSummary::default(),
+        ros: Ros {
+            node: &node,
+            node_name: &node_name,
+            say: &say,
+            out,
+            transition_events,
+            topics,
+            safe_sent: None,
+            status_line: opts.status_line,
+        },
+        schedule: Schedule {
+            ticker: Ticker::new(cfg.tick_period()),
+            sim_time: cfg.use_sim_time.then(|| SimTicker::new(cfg.tick_period())),
+            diag_every: Duration::from_secs_f64(cfg.diagnostics_period_s),
+            last_diag: Instant::now(),
+            save_every: cfg.save_every_ticks as u64,
+        },
+        policy: PolicyWatch {
+            loaded_at_start: true,
+            restoring,
+            alarm,
+            probation: None,
+            shared,
+        },
+        persist: Persist {
+            saver: Saver::spawn(state_path),
+            model_hash,
+            recorder,
+        },
+        health: Health::default(),
     };
     if cfg.autostart {
         for ask in ["configure", "activate"] {
@@ -321,13 +282,13 @@ pub async fn run(
             Some(Ok(e)) = discovery_ours.next() => {
                 let who = prefix(e.sample_info().writer_guid());
                 if let Some(w) = distros.ours(who, e.value()) {
-                    (r.say)(LogLevel::Warn, &w);
+                    (r.ros.say)(LogLevel::Warn, &w);
                 }
             }
             Some(Ok(e)) = discovery_other.next() => {
                 let who = prefix(e.sample_info().writer_guid());
                 if let Some(w) = distros.other(who, e.value()) {
-                    (r.say)(LogLevel::Warn, &w);
+                    (r.ros.say)(LogLevel::Warn, &w);
                 }
             }
             Some(m) = faces_s.next() => r.receive(m.map(|(m, i)| (Input::Faces(m), i))),
@@ -335,7 +296,7 @@ pub async fn run(
             Some(m) = touch_s.next() => r.receive(m.map(|(m, i)| (Input::Touch(m), i))),
             Some(m) = agenda_s.next() => r.receive(m.map(|(m, i)| (Input::Agenda(m), i))),
             Some(change) = changes.recv() => r.apply(change),
-            skipped = r.live.ticker.tick(), if r.sim_time.is_none() && r.life == Lifecycle::Active => {
+            skipped = r.schedule.ticker.tick(), if r.schedule.sim_time.is_none() && r.life == Lifecycle::Active => {
                 r.tick(&mut changes, skipped, wall_ns());
                 if opts.max_ticks.is_some_and(|m| r.lp.counters.ticks >= m) {
                     break;
@@ -352,28 +313,16 @@ pub async fn run(
             },
         }
     }
-    if r.life == Lifecycle::Active {
-        r.stand_down(); // a signal: the same safe command as a shutdown
-    }
-    // The safe command goes out a second time before the participant
-    // closes: a first sample lost on the wire was at times never repaired
-    // in time (the lifecycle test lost it in 3 runs of 5 on a loaded 2-core
-    // machine, even with 2 s to go; 0 in 16 with the second write). Then
-    // DDS gets time to deliver it. A signal must end the node within a
-    // second; a shutdown transition has no such hurry.
-    let (resend, linger) = if r.life == Lifecycle::Finalized {
-        (Duration::from_millis(500), Duration::from_secs(1))
+    // A shutdown transition has no hurry; a signal must end the node
+    // within a second.
+    let linger = if r.life == Lifecycle::Finalized {
+        Duration::from_secs(1)
     } else {
-        (Duration::from_millis(100), Duration::from_millis(250))
+        Duration::from_millis(250)
     };
-    if let Some(none) = r.safe_sent.take() {
-        tokio::time::sleep(resend).await;
-        if let Err(e) = r.out.action.publish(none) {
-            tracing::warn!("safe command not published: {e:?}");
-        }
-    }
-    let summary = r.finish();
+    let summary = r.stop().await;
     drop(parameters);
+    // DDS gets time to deliver the safe command.
     tokio::time::sleep(linger).await;
     // Let the spinner finish (it holds the parameter services) before the
     // DDS participant goes, so that peers are told we left.
@@ -388,240 +337,4 @@ fn prefix(writer: ros2_client::dds::rustdds::GUID) -> [u8; 12] {
     let mut p = [0; 12];
     p.copy_from_slice(&writer.to_bytes()[..12]);
     p
-}
-
-/// The running node's loop state: everything a tick, a sample or a
-/// parameter change touches.
-struct Running<'a> {
-    lp: DecisionLoop,
-    /// The lifecycle state: only an active node ticks and commands.
-    life: Lifecycle,
-    /// The policy was loaded (and validated) at start: the first configure
-    /// uses it rather than loading it again.
-    loaded_at_start: bool,
-    transition_events: Publisher<lifecycle::TransitionEvent>,
-    /// The schedule in simulated time (`use_sim_time`); the wall clock's
-    /// `live.ticker` otherwise.
-    sim_time: Option<SimTicker>,
-    node: &'a ros2_client::Node,
-    /// Set while the loop puts `policy_path` back after a rollback.
-    restoring: Arc<AtomicBool>,
-    /// A policy problem that /diagnostics reports as an error until a valid
-    /// policy is swapped in.
-    alarm: Option<String>,
-    /// The policy swapped in last, while on probation.
-    probation: Option<Probation>,
-    live: Live,
-    recorder: Option<Recorder>,
-    topics: Topics,
-    out: Outputs,
-    shared: Arc<Mutex<NodeConfig>>,
-    /// Periodic saves, written beside the loop.
-    saver: Saver,
-    model_hash: String,
-    node_name: &'a str,
-    status_line: bool,
-    say: &'a dyn Fn(LogLevel, &str),
-    last_diag: Instant,
-    /// The safe command stand_down sent, while the node does not command.
-    safe_sent: Option<msg::ActionCommand>,
-    gaps: Gaps,
-    latencies: Latencies,
-    summary: RunSummary,
-}
-
-impl Running<'_> {
-    /// The receive time of a message: ROS time, simulated or the wall clock.
-    fn now(&self) -> i64 {
-        self.sim_time
-            .as_ref()
-            .map_or_else(wall_ns, SimTicker::receive_ns)
-    }
-
-    /// A `/clock` sample: the simulated time moves, and a tick runs when
-    /// one is due.
-    fn clock(&mut self, changes: &mut mpsc::UnboundedReceiver<Change>, ns: i64) {
-        let Some(sim) = self.sim_time.as_mut() else {
-            return;
-        };
-        match sim.advance(ns) {
-            SimTick::Wait => {}
-            SimTick::Tick { .. } if self.life != Lifecycle::Active => {}
-            SimTick::Tick { skipped } => self.tick(changes, skipped, ns),
-            SimTick::JumpedBack { by_ns } => {
-                self.lp.inputs.clock_went_back(ns);
-                (self.say)(
-                    LogLevel::Warn,
-                    &format!(
-                        "/clock went back {:.3} s: the tick schedule restarts from the new time",
-                        by_ns as f64 / 1e9
-                    ),
-                );
-            }
-        }
-    }
-
-    /// One tick at `tick_ns`, after `skipped` slots the clock passed.
-    fn tick(&mut self, changes: &mut mpsc::UnboundedReceiver<Change>, skipped: u64, tick_ns: i64) {
-        // A change accepted before this tick applies to it, whichever branch
-        // select! polled first.
-        while let Ok(change) = changes.try_recv() {
-            self.apply(change);
-        }
-        self.hold_sim_time_mode();
-        let say = self.say;
-        if skipped > 0 {
-            self.lp.skipped(skipped);
-        }
-        let started = Instant::now();
-        let tick = self.lp.tick(tick_ns);
-        self.latencies.record(started.elapsed());
-        self.judge_probation(tick.state.fallback);
-        publish(&self.out, &tick, &mut self.summary);
-        if let Some(rec) = self.recorder.as_mut() {
-            let topics = &self.topics;
-            let written = tick
-                .command
-                .as_ref()
-                .map_or(Ok(()), |c| rec.write(&topics.action, tick_ns, tick_ns, c))
-                .and_then(|()| rec.write(&topics.state, tick_ns, tick_ns, &tick.state))
-                .and_then(|()| rec.set_state(self.lp.snapshot(&self.model_hash)));
-            if let Err(e) = written {
-                say(LogLevel::Error, &format!("recording: {e}"));
-            }
-        }
-        if let Some(f) = &tick.fault {
-            say(
-                LogLevel::Warn,
-                &format!("tick {}: heuristic decided ({f})", tick.state.tick),
-            );
-        }
-        if self.status_line {
-            let s = &tick.state;
-            eprint!(
-                "\rtick {:>7}  {:<16} phys {:5.1}  social {:5.1}  faults {}  rejected {}   ",
-                s.tick,
-                s.action_name,
-                s.physiological_wellbeing,
-                s.social_wellbeing,
-                s.policy_faults,
-                s.inputs_rejected
-            );
-        }
-        if self.lp.tick_count() % self.live.save_every == 0 {
-            self.saver.save(&self.lp, &self.model_hash);
-        }
-        if let Some(why) = self.saver.take_failure() {
-            say(LogLevel::Error, &format!("state not saved: {why}"));
-        }
-        if self.last_diag.elapsed() >= self.live.diag_every {
-            self.last_diag = Instant::now();
-            super::memory::release_freed();
-            let d = diagnostics(
-                self.node_name,
-                &self.lp,
-                &self.latencies,
-                &self.gaps,
-                &tick,
-                self.alarm.as_deref(),
-            );
-            if let Err(e) = self.out.diagnostics.publish(d) {
-                tracing::warn!("diagnostics not published: {e:?}");
-            }
-        }
-    }
-
-    /// One sample from a subscription (or the reason it did not decode).
-    fn receive<E: std::fmt::Debug>(&mut self, r: Result<(Input, ros2_client::MessageInfo), E>) {
-        let now = self.now();
-        match r {
-            Ok((input, info)) => {
-                self.gaps.see(&input, &info);
-                // Recorded as received, whether the loop accepts it or not.
-                if let Some(rec) = self.recorder.as_mut() {
-                    let t = &self.topics;
-                    let written = match &input {
-                        Input::Faces(m) => rec.write(&t.faces, now, m.header.stamp.as_nanos(), m),
-                        Input::Light(m) => rec.write(&t.light, now, m.header.stamp.as_nanos(), m),
-                        Input::Touch(m) => rec.write(&t.touch, now, m.header.stamp.as_nanos(), m),
-                        Input::Agenda(m) => rec.write(&t.agenda, now, m.header.stamp.as_nanos(), m),
-                    };
-                    if let Err(e) = written {
-                        tracing::error!("recording: {e}");
-                    }
-                }
-                if let Err(why) = self.lp.inputs.receive(now, &input) {
-                    tracing::debug!("input dropped: {why:?}");
-                }
-            }
-            Err(e) => {
-                tracing::debug!("undecodable message: {e:?}");
-                self.lp.inputs.undecodable();
-            }
-        }
-    }
-
-    /// Applies a change from the parameter services, between ticks.
-    /// `use_sim_time` is read at start: a live change (which ros2-client's
-    /// parameter store takes without asking the node) is put back.
-    fn hold_sim_time_mode(&mut self) {
-        let started = self.sim_time.is_some();
-        let asked = self.node.get_parameter("use_sim_time");
-        if asked.is_none() || asked == Some(ros2_client::ParameterValue::Boolean(started)) {
-            return;
-        }
-        let _ = self.node.set_parameter(
-            "use_sim_time",
-            ros2_client::ParameterValue::Boolean(started),
-        );
-        (self.say)(
-            LogLevel::Warn,
-            &format!(
-                "use_sim_time is read at start only: put back to {started}; restart the node \
-                 to change it"
-            ),
-        );
-    }
-
-    /// Saves the last tick's state and says what the run did.
-    fn finish(self) -> RunSummary {
-        if self.status_line {
-            eprintln!();
-        }
-        if let Err(e) = self.saver.finish(&self.lp, &self.model_hash) {
-            (self.say)(LogLevel::Error, &format!("state not saved: {e}"));
-        }
-        (self.say)(
-            LogLevel::Info,
-            &format!("stopped after {} ticks", self.lp.counters.ticks),
-        );
-        let c = &self.lp.counters;
-        RunSummary {
-            ticks: c.ticks,
-            ticks_skipped: c.ticks_skipped,
-            policy_faults: c.policy_faults,
-            inputs_rejected: self.lp.inputs.rejected.total(),
-            policy_id: self.lp.policy_id().to_string(),
-            ..self.summary
-        }
-    }
-}
-
-/// What the live parameters set in the loop itself.
-struct Live {
-    ticker: Ticker,
-    diag_every: Duration,
-    save_every: u64,
-}
-
-fn publish(out: &Outputs, tick: &TickOutput, summary: &mut RunSummary) {
-    if let Some(cmd) = &tick.command {
-        summary.commands += 1;
-        if let Err(e) = out.action.publish(cmd.clone()) {
-            tracing::warn!("action command not published: {e:?}");
-        }
-    }
-    if let Err(e) = out.state.publish(tick.state.clone()) {
-        tracing::warn!("decision state not published: {e:?}");
-    }
 }

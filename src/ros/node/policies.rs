@@ -2,7 +2,7 @@
 //! (a refused file leaves the embedded policy), a live swap or config
 //! change applied between ticks, and the probation of a swapped policy.
 
-use super::Running;
+use super::running::Running;
 use crate::decision::ValuePolicy;
 use crate::policy::onnx::OnnxPolicy;
 use crate::ros::param_services::{Change, load_policy};
@@ -82,7 +82,7 @@ impl Probation {
 impl Running<'_> {
     /// A change from the parameter services, between ticks.
     pub(super) fn apply(&mut self, change: Change) {
-        let (lp, live, say) = (&mut self.lp, &mut self.live, self.say);
+        let (lp, schedule, say) = (&mut self.lp, &mut self.schedule, self.ros.say);
         match change {
             Change::Policy {
                 policy,
@@ -93,10 +93,10 @@ impl Running<'_> {
                     LogLevel::Info,
                     &format!("policy swapped: {} -> {new_id}", old.id()),
                 );
-                self.alarm = None;
-                let cfg = self.shared.lock().expect("config lock").clone();
+                self.policy.alarm = None;
+                let cfg = self.policy.shared.lock().expect("config lock").clone();
                 let ticks = (cfg.policy_probation_s / cfg.tick_period_s).ceil() as u64;
-                self.probation = (ticks > 0).then(|| Probation {
+                self.policy.probation = (ticks > 0).then(|| Probation {
                     previous: old,
                     previous_path,
                     ticks_left: ticks,
@@ -115,21 +115,21 @@ impl Running<'_> {
                 crate::ros::memory::release_freed();
             }
             Change::Config => {
-                let cfg = self.shared.lock().expect("config lock").clone();
+                let cfg = self.policy.shared.lock().expect("config lock").clone();
                 lp.inputs.set_config(cfg.inputs());
                 lp.set_deadline(Some(cfg.deadline()));
-                live.diag_every = Duration::from_secs_f64(cfg.diagnostics_period_s);
-                live.save_every = cfg.save_every_ticks as u64;
-                if let Some(sim) = self.sim_time.as_mut() {
+                schedule.diag_every = Duration::from_secs_f64(cfg.diagnostics_period_s);
+                schedule.save_every = cfg.save_every_ticks as u64;
+                if let Some(sim) = schedule.sim_time.as_mut() {
                     if cfg.tick_period() != sim.period() {
                         sim.set_period(cfg.tick_period());
                     }
-                } else if cfg.tick_period() != live.ticker.period() {
+                } else if cfg.tick_period() != schedule.ticker.period() {
                     // The next tick one new period from now: not at once,
                     // which would run two ticks back to back when the change
                     // is applied at the start of a tick.
                     let next = tokio::time::Instant::now() + cfg.tick_period();
-                    live.ticker = Ticker::starting(next, cfg.tick_period());
+                    schedule.ticker = Ticker::starting(next, cfg.tick_period());
                 }
             }
         }
@@ -138,7 +138,7 @@ impl Running<'_> {
     /// Counts a tick of the policy on probation; puts the previous policy
     /// back when too many of its ticks fell back.
     pub(super) fn judge_probation(&mut self, fallback: bool) {
-        let Some(p) = self.probation.as_mut() else {
+        let Some(p) = self.policy.probation.as_mut() else {
             return;
         };
         p.ticks += 1;
@@ -148,12 +148,12 @@ impl Running<'_> {
             p.ticks >= Probation::MIN_TICKS && p.fallbacks as f64 > p.max_rate * p.ticks as f64;
         if !faulting {
             if p.ticks_left == 0 {
-                self.probation = None; // passed: the previous policy goes
+                self.policy.probation = None; // passed: the previous policy goes
                 crate::ros::memory::release_freed();
             }
             return;
         }
-        let p = self.probation.take().expect("on probation");
+        let p = self.policy.probation.take().expect("on probation");
         let faulty = self.lp.set_policy(p.previous);
         let why = format!(
             "policy {} rolled back to {} ({}): {} of its first {} ticks fell back to the \
@@ -170,17 +170,17 @@ impl Running<'_> {
             p.max_rate
         );
         // The parameter names the policy that decides again.
-        self.restoring.store(true, Ordering::SeqCst);
-        let put_back = self.node.set_parameter(
+        self.policy.restoring.store(true, Ordering::SeqCst);
+        let put_back = self.ros.node.set_parameter(
             "policy_path",
             ros2_client::ParameterValue::String(p.previous_path.clone()),
         );
-        self.restoring.store(false, Ordering::SeqCst);
+        self.policy.restoring.store(false, Ordering::SeqCst);
         if let Err(e) = put_back {
             tracing::warn!("policy_path not put back to {}: {e}", p.previous_path);
         }
-        (self.say)(LogLevel::Error, &why);
-        self.alarm = Some(why);
+        (self.ros.say)(LogLevel::Error, &why);
+        self.policy.alarm = Some(why);
         drop(faulty);
         crate::ros::memory::release_freed();
     }

@@ -2,8 +2,8 @@
 //! each transition's callback (configure loads the policies; deactivate
 //! and shutdown send the safe command first) and its transition events.
 
-use super::Running;
 use super::policies::load_policies;
+use super::running::Running;
 use crate::decision::ValuePolicy;
 use crate::msg;
 use crate::ros::lifecycle::{self, Lifecycle};
@@ -25,7 +25,7 @@ impl Running<'_> {
                 let success = match self.change_state(&transition) {
                     Ok(()) => true,
                     Err(why) => {
-                        (self.say)(LogLevel::Warn, &why);
+                        (self.ros.say)(LogLevel::Warn, &why);
                         false
                     }
                 };
@@ -77,25 +77,25 @@ impl Running<'_> {
         let now = self.now().max(0) as u64;
         let [into, out] = lifecycle::events(&step, now);
         self.life = step.via;
-        let _ = self.transition_events.publish(into);
+        let _ = self.ros.transition_events.publish(into);
         match step.via {
             Lifecycle::Configuring => self.on_configure(),
             Lifecycle::Activating => {
                 // The schedule starts now, and the first tick commands.
-                self.live.ticker = Ticker::new(self.live.ticker.period());
-                if let Some(sim) = self.sim_time.as_mut() {
+                self.schedule.ticker = Ticker::new(self.schedule.ticker.period());
+                if let Some(sim) = self.schedule.sim_time.as_mut() {
                     sim.restart();
                 }
                 self.lp.command_again();
-                self.safe_sent = None;
+                self.ros.safe_sent = None;
             }
             Lifecycle::Deactivating => self.stand_down(),
             Lifecycle::ShuttingDown if step.from == Lifecycle::Active => self.stand_down(),
-            _ => self.saver.save(&self.lp, &self.model_hash),
+            _ => self.persist.saver.save(&self.lp, &self.persist.model_hash),
         }
         self.life = step.to;
-        let _ = self.transition_events.publish(out);
-        (self.say)(
+        let _ = self.ros.transition_events.publish(out);
+        (self.ros.say)(
             LogLevel::Info,
             &format!("lifecycle: {} -> {}", step.from.label(), step.to.label()),
         );
@@ -106,11 +106,11 @@ impl Running<'_> {
     /// `shadow_policy_path` name (the ones loaded at start, the first
     /// time). A refused file leaves the embedded policy (or no shadow).
     fn on_configure(&mut self) {
-        if std::mem::take(&mut self.loaded_at_start) {
+        if std::mem::take(&mut self.policy.loaded_at_start) {
             return;
         }
         // A copy: the parameters keep naming the files asked for.
-        let mut cfg = self.shared.lock().expect("config lock").clone();
+        let mut cfg = self.policy.shared.lock().expect("config lock").clone();
         let (refused, shadow) = match load_policies(&mut cfg, "configure") {
             Ok(l) => {
                 drop(self.lp.set_policy(Box::new(l.policy)));
@@ -121,10 +121,10 @@ impl Running<'_> {
         };
         self.lp
             .set_shadow(shadow.map(|s| Box::new(s) as Box<dyn ValuePolicy>));
-        self.probation = None;
-        self.alarm = refused.first().cloned();
+        self.policy.probation = None;
+        self.policy.alarm = refused.first().cloned();
         for p in &refused {
-            (self.say)(LogLevel::Error, p);
+            (self.ros.say)(LogLevel::Error, p);
         }
     }
 
@@ -137,16 +137,16 @@ impl Running<'_> {
             self.lp.tick_count(),
             self.lp.policy_id(),
         );
-        if let Some(rec) = self.recorder.as_mut()
-            && let Err(e) = rec.write(&self.topics.action, now, now, &none)
+        if let Some(rec) = self.persist.recorder.as_mut()
+            && let Err(e) = rec.write(&self.ros.topics.action, now, now, &none)
         {
             tracing::error!("recording: {e}");
         }
         let again = none.clone();
-        if let Err(e) = self.out.action.publish(none) {
+        if let Err(e) = self.ros.out.action.publish(none) {
             tracing::warn!("safe command not published: {e:?}");
         }
-        self.safe_sent = Some(again);
-        self.saver.save(&self.lp, &self.model_hash);
+        self.ros.safe_sent = Some(again);
+        self.persist.saver.save(&self.lp, &self.persist.model_hash);
     }
 }
