@@ -22,7 +22,7 @@ fn node(dir: &Path, ticks: Option<u64>) -> Child {
         .arg(dir.join("rec"))
         .args(["--ros-args", "-p", "save_every_ticks:=2", "-p"])
         .arg(format!("state_file:={}", dir.join("state.json").display()))
-        .env("ROS_DOMAIN_ID", "170")
+        .env("ROS_DOMAIN_ID", crate::domains::CRASH.to_string())
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         .stdout(Stdio::null())
         .stderr(Stdio::null())

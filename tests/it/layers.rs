@@ -1,7 +1,8 @@
 //! The library's top-level modules form no cycle: each names only modules
 //! below it (`crate::X` paths in its files), so a reader can follow a tick
-//! from a DDS sample to a published command from the bottom up. `model`
-//! and `msg` are leaves.
+//! from a DDS sample to a published command from the bottom up. `config`,
+//! `msg`, `clock` and `files` are leaves; `model` reads its file through
+//! `config` and uses nothing else.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -77,10 +78,67 @@ fn top_level_modules_form_no_cycle() {
 }
 
 #[test]
-fn the_model_and_the_messages_are_leaves() {
+fn the_configuration_and_the_messages_are_leaves() {
     let graph = uses();
-    for leaf in ["model", "msg", "clock", "files"] {
+    for leaf in ["config", "msg", "clock", "files"] {
         assert_eq!(graph[leaf], BTreeSet::new(), "{leaf} uses other modules");
+    }
+    assert_eq!(
+        graph["model"],
+        BTreeSet::from(["config".to_string()]),
+        "the model uses more than its configuration"
+    );
+}
+
+/// Within each top-level module, its files -> the sibling files they name
+/// (`super::x`, `crate::top::x`); `mod.rs`, the parent, is left out.
+fn sibling_uses(top: &str) -> BTreeMap<String, BTreeSet<String>> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("src").join(top);
+    let mut files = Vec::new();
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_stem().unwrap().to_string_lossy().to_string();
+        if name != "mod" && (path.is_dir() || path.extension().is_some_and(|e| e == "rs")) {
+            files.push((name, path));
+        }
+    }
+    let mut graph = BTreeMap::new();
+    for (name, path) in &files {
+        let mut text = String::new();
+        read_all(path, &mut text);
+        let mut used = BTreeSet::new();
+        for prefix in ["super::".to_string(), format!("crate::{top}::")] {
+            for (i, _) in text.match_indices(prefix.as_str()) {
+                let rest = &text[i + prefix.len()..];
+                let module: String = rest
+                    .chars()
+                    .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                    .collect();
+                if module != *name && files.iter().any(|(n, _)| *n == module) {
+                    used.insert(module);
+                }
+            }
+        }
+        graph.insert(name.clone(), used);
+    }
+    graph
+}
+
+/// The comparison's files among themselves (the sweep runs what `runs`
+/// describes, and not the other way round), and the node's and the
+/// learners' likewise.
+#[test]
+fn the_files_of_a_module_form_no_cycle() {
+    for top in [
+        "compare", "learn", "ros", "decision", "bag", "policy", "eval",
+    ] {
+        let graph = sibling_uses(top);
+        assert!(graph.len() > 1, "{top} has no files");
+        for module in graph.keys() {
+            if let Some(c) = cycle(&graph, module, &mut Vec::new()) {
+                panic!("{top}: files form a cycle: {}", c.join(" -> "));
+            }
+        }
     }
 }
 

@@ -5,7 +5,8 @@
 
 use mini_decision::compare::runs::{RunState, Sweep, check_run};
 use mini_decision::learn::algo::Algo;
-use mini_decision::learn::run::{Last10, METRICS_HEADER, RunSummary};
+use mini_decision::learn::metrics_csv::{MetricsRow, MetricsWriter};
+use mini_decision::learn::run::{Last10, RunSummary};
 use mini_decision::model::Model;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -51,22 +52,25 @@ fn sweep(algos: &[Algo], runs: u32, episodes: u32) -> Sweep {
 fn write_run(sweep: &Sweep, out: &Path, algo: Algo, seed: u64, rewards: &[f64], wall_s: f64) {
     let spec = sweep.run_spec(out, algo, seed);
     std::fs::create_dir_all(&spec.out).unwrap();
-    let mut csv = format!("{METRICS_HEADER}\n");
+    let mut csv = MetricsWriter::new(Vec::new()).unwrap();
     for (i, r) in rewards.iter().enumerate() {
-        csv.push_str(&format!(
-            "{},{r},{},{},{},{},{},{:.3}\n",
-            i + 1,
-            2.0 * r,
-            50.0 + r,
-            90.0,
-            r / 10.0,
-            (i + 1) * 100,
-            wall_s * (i + 1) as f64 / rewards.len() as f64
-        ));
+        let episode = i as u32 + 1;
+        csv.write(&MetricsRow {
+            episode,
+            reward: *r,
+            steps: (2.0 * r) as u32,
+            physiological_wellbeing: 50.0 + r,
+            social_wellbeing: 90.0,
+            social_reward: r / 10.0,
+            env_steps: episode as u64 * 100,
+            wall_s: wall_s * episode as f64 / rewards.len() as f64,
+        })
+        .unwrap();
     }
+    let csv = csv.into_inner().unwrap();
     std::fs::write(spec.out.join("metrics.csv"), csv).unwrap();
     // As `train` writes it: the preset nested under `hyperparameters`.
-    let hyper: String = serde_yaml::to_string(&spec.hyper)
+    let hyper: String = yaml_serde::to_string(&spec.hyper)
         .unwrap()
         .lines()
         .map(|l| format!("  {l}\n"))
@@ -710,19 +714,19 @@ fn hyper_gives_one_algorithm_its_own_hyperparameters_and_the_sweep_keeps_them() 
     assert!(!out.exists());
 
     ok(run(args(&["--hyper", &given])));
-    let effective = |algo: &str| -> serde_yaml::Value {
+    let effective = |algo: &str| -> yaml_serde::Value {
         let text =
             std::fs::read_to_string(out.join(algo).join("seed-0/hyperparameters.yaml")).unwrap();
-        serde_yaml::from_str::<serde_yaml::Value>(&text).unwrap()["hyperparameters"]["hidden"]
+        yaml_serde::from_str::<yaml_serde::Value>(&text).unwrap()["hyperparameters"]["hidden"]
             .clone()
     };
     assert_eq!(
         effective("dqn"),
-        serde_yaml::from_str::<serde_yaml::Value>("[16]").unwrap()
+        yaml_serde::from_str::<yaml_serde::Value>("[16]").unwrap()
     );
     assert_eq!(
         effective("ddqn"),
-        serde_yaml::from_str::<serde_yaml::Value>("[24, 24, 24]").unwrap()
+        yaml_serde::from_str::<yaml_serde::Value>("[24, 24, 24]").unwrap()
     );
     assert!(out.join("hyper/dqn.yaml").exists());
     assert!(!out.join("hyper/ddqn.yaml").exists());

@@ -150,7 +150,7 @@ fn the_folded_export_computes_what_the_graph_says_for_every_head() {
     }
 }
 
-/// The shipped Rainbow policy is today's export, folded (models/README.md:
+/// The shipped Rainbow policy is today's export, folded (docs/results/policy-history.md:
 /// `policy re-export` of the file first trained): exporting it again
 /// changes nothing, metadata included, and its unfolded graph gives the
 /// same action values.

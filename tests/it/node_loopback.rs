@@ -1,7 +1,8 @@
 //! The node over real DDS on this machine: test nodes in this process
 //! publish sensor messages, read the node's outputs and call its parameter
-//! services. Each test uses its own ROS domain so they run side by side.
+//! services. Each test uses its own ROS domain (`domains.rs`) so they run side by side.
 
+use crate::domains;
 use futures::StreamExt;
 use mini_decision::clock::wall_ns;
 use mini_decision::msg;
@@ -223,81 +224,87 @@ fn face_msg(score: f64) -> msg::Detection2DArray {
 #[test]
 fn sensors_in_commands_and_states_out_and_a_late_joiner_gets_the_action() {
     let dir = temp_dir("io");
-    let summary = beside_node(options(config(&dir), 161, None), |mut t| async move {
-        let faces = writer::<msg::Detection2DArray>(&mut t, "/mini/faces", FACES_TYPE);
-        let light = writer::<msg::Illuminance>(&mut t, "/mini/light", LIGHT_TYPE);
-        let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
-        let diagnostics = reader::<msg::DiagnosticArray>(&mut t, "/diagnostics", DIAGNOSTICS_TYPE);
-        let spinner = t.spinner().unwrap();
-        tokio::spawn(spinner.spin());
-        let mut states = std::pin::pin!(states.async_stream());
-        let mut last: Option<msg::DecisionState> = None;
-        let mut ticks = Vec::new();
-        let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
-        while tokio::time::Instant::now() < deadline {
-            let _ = faces.publish(face_msg(0.95));
-            let _ = light.publish(msg::Illuminance {
-                header: msg::Header::at(wall_ns(), "light"),
-                illuminance: 400.0,
-                variance: 0.0,
-            });
-            if let Ok(Some(Ok((s, _)))) = timeout(Duration::from_millis(50), states.next()).await {
-                ticks.push(s.tick);
-                let done = s.user > 20.0 && s.light == 80.0;
-                last = Some(s);
-                if done {
-                    break;
+    let summary = beside_node(
+        options(config(&dir), domains::SENSORS_AND_COMMANDS, None),
+        |mut t| async move {
+            let faces = writer::<msg::Detection2DArray>(&mut t, "/mini/faces", FACES_TYPE);
+            let light = writer::<msg::Illuminance>(&mut t, "/mini/light", LIGHT_TYPE);
+            let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
+            let diagnostics =
+                reader::<msg::DiagnosticArray>(&mut t, "/diagnostics", DIAGNOSTICS_TYPE);
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            let mut states = std::pin::pin!(states.async_stream());
+            let mut last: Option<msg::DecisionState> = None;
+            let mut ticks = Vec::new();
+            let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+            while tokio::time::Instant::now() < deadline {
+                let _ = faces.publish(face_msg(0.95));
+                let _ = light.publish(msg::Illuminance {
+                    header: msg::Header::at(wall_ns(), "light"),
+                    illuminance: 400.0,
+                    variance: 0.0,
+                });
+                if let Ok(Some(Ok((s, _)))) =
+                    timeout(Duration::from_millis(50), states.next()).await
+                {
+                    ticks.push(s.tick);
+                    let done = s.user > 20.0 && s.light == 80.0;
+                    last = Some(s);
+                    if done {
+                        break;
+                    }
                 }
             }
-        }
-        let last = last.expect("the node published its state");
-        assert!(
-            last.user > 20.0,
-            "faces drove the user intensity: {}",
-            last.user
-        );
-        assert_eq!(last.light, 80.0, "400 lux of 500 full scale");
-        assert!(!last.face_stale && !last.light_stale);
-        assert!(
-            ticks.windows(2).all(|w| w[0] < w[1]),
-            "ticks increase: {ticks:?}"
-        );
-
-        // Diagnostics the ROS way, with the loop's health figures.
-        let (d, _) = timeout(Duration::from_secs(5), diagnostics.async_take())
-            .await
-            .expect("diagnostics are published")
-            .unwrap();
-        let status = &d.status[0];
-        assert!(status.name.contains("mini_decision"));
-        for key in [
-            "tick_latency_p50_us",
-            "tick_latency_p99_us",
-            "policy_faults",
-            "ticks_skipped",
-            "active_policy",
-            "face_stale",
-        ] {
+            let last = last.expect("the node published its state");
             assert!(
-                status.values.iter().any(|kv| kv.key == key),
-                "missing {key}"
+                last.user > 20.0,
+                "faces drove the user intensity: {}",
+                last.user
             );
-        }
+            assert_eq!(last.light, 80.0, "400 lux of 500 full scale");
+            assert!(!last.face_stale && !last.light_stale);
+            assert!(
+                ticks.windows(2).all(|w| w[0] < w[1]),
+                "ticks increase: {ticks:?}"
+            );
 
-        // A behaviour layer that starts now still gets the current command.
-        let late = latched_reader(&mut t, "/mini/decision/action");
-        let (cmd, _) = timeout(Duration::from_secs(10), late.async_take())
-            .await
-            .expect("a late joiner receives the latched command")
-            .unwrap();
-        assert_eq!(
-            cmd.action_name,
-            mini_decision::decision::action_of_code(cmd.action)
-                .unwrap()
-                .name()
-        );
-        assert_eq!(cmd.action_values.len(), 10);
-    });
+            // Diagnostics the ROS way, with the loop's health figures.
+            let (d, _) = timeout(Duration::from_secs(5), diagnostics.async_take())
+                .await
+                .expect("diagnostics are published")
+                .unwrap();
+            let status = &d.status[0];
+            assert!(status.name.contains("mini_decision"));
+            for key in [
+                "tick_latency_p50_us",
+                "tick_latency_p99_us",
+                "policy_faults",
+                "ticks_skipped",
+                "active_policy",
+                "face_stale",
+            ] {
+                assert!(
+                    status.values.iter().any(|kv| kv.key == key),
+                    "missing {key}"
+                );
+            }
+
+            // A behaviour layer that starts now still gets the current command.
+            let late = latched_reader(&mut t, "/mini/decision/action");
+            let (cmd, _) = timeout(Duration::from_secs(10), late.async_take())
+                .await
+                .expect("a late joiner receives the latched command")
+                .unwrap();
+            assert_eq!(
+                cmd.action_name,
+                mini_decision::decision::action_of_code(cmd.action)
+                    .unwrap()
+                    .name()
+            );
+            assert_eq!(cmd.action_values.len(), 10);
+        },
+    );
     assert!(summary.ticks > 0 && summary.commands > 0);
     assert_eq!(summary.policy_faults, 0);
     std::fs::remove_dir_all(&dir).ok();
@@ -406,101 +413,105 @@ fn a_valid_policy_swaps_in_and_an_invalid_one_is_refused() {
     let mut cfg = config(&dir);
     cfg.policy_path = "rainbow.onnx".into();
     let active = ddqn.clone();
-    let summary = beside_node(options(cfg, 162, None), |mut t| async move {
-        let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
-        let setter = param_client(&mut t, "/mini_decision", "set_parameters", "SetParameters");
-        let rosout = rosout_reader(&mut t);
-        let getter = param_client(&mut t, "/mini_decision", "get_parameters", "GetParameters");
-        let spinner = t.spinner().unwrap();
-        tokio::spawn(spinner.spin());
-        let mut states = std::pin::pin!(states.async_stream());
-        timeout(Duration::from_secs(20), until_policy(&mut states, &rainbow))
+    let summary = beside_node(
+        options(cfg, domains::POLICY_SWAP, None),
+        |mut t| async move {
+            let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
+            let setter = param_client(&mut t, "/mini_decision", "set_parameters", "SetParameters");
+            let rosout = rosout_reader(&mut t);
+            let getter = param_client(&mut t, "/mini_decision", "get_parameters", "GetParameters");
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            let mut states = std::pin::pin!(states.async_stream());
+            timeout(Duration::from_secs(20), until_policy(&mut states, &rainbow))
+                .await
+                .expect("starts on rainbow");
+
+            let (ok, reason) = set_param(&t, &setter, "policy_path", "ddqn.onnx").await;
+            assert!(ok, "{reason}");
+            // The first tick after the reply runs the new policy.
+            let replied = wall_ns();
+            let next = timeout(
+                Duration::from_secs(10),
+                first_state_after(&mut states, replied),
+            )
             .await
-            .expect("starts on rainbow");
-
-        let (ok, reason) = set_param(&t, &setter, "policy_path", "ddqn.onnx").await;
-        assert!(ok, "{reason}");
-        // The first tick after the reply runs the new policy.
-        let replied = wall_ns();
-        let next = timeout(
-            Duration::from_secs(10),
-            first_state_after(&mut states, replied),
-        )
-        .await
-        .expect("the node ticks after the swap");
-        assert_eq!(next.policy_id, ddqn, "tick {} after the swap", next.tick);
-        // The swap is logged, to /rosout too, with both policies' ids.
-        let logged = format!("policy swapped: {rainbow} -> {ddqn}");
-        timeout(Duration::from_secs(10), async {
-            loop {
-                let (log, _) = rosout.async_take().await.unwrap();
-                if log.msg == logged {
-                    assert_eq!(log.level, ros2_client::log::Log::INFO);
-                    assert_eq!(log.name, "mini_decision");
-                    return;
+            .expect("the node ticks after the swap");
+            assert_eq!(next.policy_id, ddqn, "tick {} after the swap", next.tick);
+            // The swap is logged, to /rosout too, with both policies' ids.
+            let logged = format!("policy swapped: {rainbow} -> {ddqn}");
+            timeout(Duration::from_secs(10), async {
+                loop {
+                    let (log, _) = rosout.async_take().await.unwrap();
+                    if log.msg == logged {
+                        assert_eq!(log.level, ros2_client::log::Log::INFO);
+                        assert_eq!(log.name, "mini_decision");
+                        return;
+                    }
                 }
-            }
-        })
-        .await
-        .expect("the swap reaches /rosout");
+            })
+            .await
+            .expect("the swap reaches /rosout");
 
-        for (bad, why) in [
-            ("corrupt.onnx", "corrupt.onnx"),
-            ("missing.onnx", "missing.onnx"),
-            ("../outside.onnx", "only files under"),
-        ] {
-            let (ok, reason) = set_param(&t, &setter, "policy_path", bad).await;
-            assert!(!ok, "{bad} was accepted");
-            assert!(reason.contains(why), "{bad}: {reason}");
-        }
-        // The refused files changed nothing: ddqn decides the next tick,
-        // and the parameter still names it.
-        let next = timeout(
-            Duration::from_secs(10),
-            first_state_after(&mut states, wall_ns()),
-        )
-        .await
-        .expect("the node ticks after the refusals");
-        assert_eq!(next.policy_id, ddqn);
-        assert_eq!(
-            get_param(&t, &getter, "policy_path").await,
-            ParameterValue::String("ddqn.onnx".into())
-        );
-        // A shadow runs beside the active policy and is reported, never acting.
-        let (ok, reason) = set_param(&t, &setter, "shadow_policy_path", "rainbow.onnx").await;
-        assert!(ok, "{reason}");
-        let shadowed = timeout(Duration::from_secs(10), async {
-            loop {
-                let (s, _) = states.next().await.unwrap().unwrap();
-                if s.shadow_policy_id == rainbow {
-                    return s;
-                }
+            for (bad, why) in [
+                ("corrupt.onnx", "corrupt.onnx"),
+                ("missing.onnx", "missing.onnx"),
+                ("../outside.onnx", "only files under"),
+            ] {
+                let (ok, reason) = set_param(&t, &setter, "policy_path", bad).await;
+                assert!(!ok, "{bad} was accepted");
+                assert!(reason.contains(why), "{bad}: {reason}");
             }
-        })
-        .await
-        .expect("the shadow is reported");
-        assert_eq!(shadowed.policy_id, ddqn, "the shadow never acts");
-        assert!((0.0..=1.0).contains(&shadowed.shadow_agreement));
-        let (ok, reason) = set_param(&t, &setter, "models_dir", "/tmp").await;
-        assert!(!ok && reason.contains("restart"), "{reason}");
-        // The period is live too: from 0.1 s to 0.3 s (a loaded machine
-        // can only lengthen the gaps, never shorten them).
-        let (ok, reason) =
-            set_value(&t, &setter, "tick_period_s", ParameterValue::Double(0.3)).await;
-        assert!(ok, "{reason}");
-        let mut stamps = vec![next_state_after(&mut states, wall_ns()).await];
-        for _ in 0..4 {
-            stamps.push(next_state_after(&mut states, 0).await);
-        }
-        let mut gaps: Vec<i64> = stamps
-            .windows(2)
-            .map(|w| w[1].header.stamp.as_nanos() - w[0].header.stamp.as_nanos())
-            .collect();
-        gaps.sort_unstable();
-        assert!(gaps[gaps.len() / 2] >= 250_000_000, "gaps {gaps:?} ns");
-        let (ok, _) = set_value(&t, &setter, "tick_period_s", ParameterValue::Double(-1.0)).await;
-        assert!(!ok, "a negative period is refused");
-    });
+            // The refused files changed nothing: ddqn decides the next tick,
+            // and the parameter still names it.
+            let next = timeout(
+                Duration::from_secs(10),
+                first_state_after(&mut states, wall_ns()),
+            )
+            .await
+            .expect("the node ticks after the refusals");
+            assert_eq!(next.policy_id, ddqn);
+            assert_eq!(
+                get_param(&t, &getter, "policy_path").await,
+                ParameterValue::String("ddqn.onnx".into())
+            );
+            // A shadow runs beside the active policy and is reported, never acting.
+            let (ok, reason) = set_param(&t, &setter, "shadow_policy_path", "rainbow.onnx").await;
+            assert!(ok, "{reason}");
+            let shadowed = timeout(Duration::from_secs(10), async {
+                loop {
+                    let (s, _) = states.next().await.unwrap().unwrap();
+                    if s.shadow_policy_id == rainbow {
+                        return s;
+                    }
+                }
+            })
+            .await
+            .expect("the shadow is reported");
+            assert_eq!(shadowed.policy_id, ddqn, "the shadow never acts");
+            assert!((0.0..=1.0).contains(&shadowed.shadow_agreement));
+            let (ok, reason) = set_param(&t, &setter, "models_dir", "/tmp").await;
+            assert!(!ok && reason.contains("restart"), "{reason}");
+            // The period is live too: from 0.1 s to 0.3 s (a loaded machine
+            // can only lengthen the gaps, never shorten them).
+            let (ok, reason) =
+                set_value(&t, &setter, "tick_period_s", ParameterValue::Double(0.3)).await;
+            assert!(ok, "{reason}");
+            let mut stamps = vec![next_state_after(&mut states, wall_ns()).await];
+            for _ in 0..4 {
+                stamps.push(next_state_after(&mut states, 0).await);
+            }
+            let mut gaps: Vec<i64> = stamps
+                .windows(2)
+                .map(|w| w[1].header.stamp.as_nanos() - w[0].header.stamp.as_nanos())
+                .collect();
+            gaps.sort_unstable();
+            assert!(gaps[gaps.len() / 2] >= 250_000_000, "gaps {gaps:?} ns");
+            let (ok, _) =
+                set_value(&t, &setter, "tick_period_s", ParameterValue::Double(-1.0)).await;
+            assert!(!ok, "a negative period is refused");
+        },
+    );
     assert_eq!(summary.policy_id, active);
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -511,7 +522,7 @@ fn a_restart_restores_the_saved_state() {
     let rt = runtime();
     let run = |ticks| {
         rt.block_on(node::run(
-            options(config(&dir), 163, Some(ticks)),
+            options(config(&dir), domains::RESTART, Some(ticks)),
             std::future::pending(),
         ))
         .unwrap()
@@ -528,7 +539,7 @@ fn a_restart_restores_the_saved_state() {
     cfg.save_every_ticks = 3;
     let state = dir.join("state.json");
     let before = std::fs::metadata(&state).unwrap().modified().unwrap();
-    let saved_while_running = rt.block_on(node::run(options(cfg, 163, None), async {
+    let saved_while_running = rt.block_on(node::run(options(cfg, domains::RESTART, None), async {
         loop {
             sleep(Duration::from_millis(5)).await;
             let fresh = std::fs::metadata(&state).is_ok_and(|m| m.modified().unwrap() > before);
@@ -638,60 +649,67 @@ fn a_policy_emitting_nan_falls_back_and_undecodable_messages_are_counted() {
     std::fs::write(models.join("nan.onnx"), &bytes).unwrap();
     let mut cfg = config(&dir);
     cfg.policy_path = "nan.onnx".into();
-    let summary = beside_node(options(cfg, 164, None), |mut t| async move {
-        let agenda = advertise::<msg::AgendaEvent>(
-            &mut t,
-            &name("/mini/agenda"),
-            AGENDA_TYPE,
-            reliable_qos(32),
-        )
-        .unwrap();
-        let junk =
-            advertise::<NotFaces>(&mut t, &name("/mini/faces"), FACES_TYPE, sensor_qos()).unwrap();
-        let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
-        let commands = latched_reader(&mut t, "/mini/decision/action");
-        let spinner = t.spinner().unwrap();
-        tokio::spawn(spinner.spin());
-        let mut states = std::pin::pin!(states.async_stream());
-        let mut commands = std::pin::pin!(commands.async_stream());
-        let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
-        let mut fell_back = None;
-        let mut rejected = 0;
-        while tokio::time::Instant::now() < deadline && (fell_back.is_none() || rejected == 0) {
-            let _ = agenda.publish(msg::AgendaEvent {
-                header: msg::Header::at(wall_ns(), "agenda"),
-                kind: msg::AgendaEvent::KIND_REMINDER,
-                priority: msg::AgendaEvent::PRIORITY_MODERATE,
-                id: "r1".into(),
-                text: "take a break".into(),
-            });
-            let _ = junk.publish(NotFaces { frame: 1 });
-            if let Ok(Some(Ok((s, _)))) = timeout(Duration::from_millis(100), states.next()).await {
-                rejected = rejected.max(s.inputs_rejected);
-                if s.fallback && fell_back.is_none() {
-                    fell_back = Some(s);
+    let summary = beside_node(
+        options(cfg, domains::NAN_POLICY, None),
+        |mut t| async move {
+            let agenda = advertise::<msg::AgendaEvent>(
+                &mut t,
+                &name("/mini/agenda"),
+                AGENDA_TYPE,
+                reliable_qos(32),
+            )
+            .unwrap();
+            let junk =
+                advertise::<NotFaces>(&mut t, &name("/mini/faces"), FACES_TYPE, sensor_qos())
+                    .unwrap();
+            let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
+            let commands = latched_reader(&mut t, "/mini/decision/action");
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            let mut states = std::pin::pin!(states.async_stream());
+            let mut commands = std::pin::pin!(commands.async_stream());
+            let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+            let mut fell_back = None;
+            let mut rejected = 0;
+            while tokio::time::Instant::now() < deadline && (fell_back.is_none() || rejected == 0) {
+                let _ = agenda.publish(msg::AgendaEvent {
+                    header: msg::Header::at(wall_ns(), "agenda"),
+                    kind: msg::AgendaEvent::KIND_REMINDER,
+                    priority: msg::AgendaEvent::PRIORITY_MODERATE,
+                    id: "r1".into(),
+                    text: "take a break".into(),
+                });
+                let _ = junk.publish(NotFaces { frame: 1 });
+                if let Ok(Some(Ok((s, _)))) =
+                    timeout(Duration::from_millis(100), states.next()).await
+                {
+                    rejected = rejected.max(s.inputs_rejected);
+                    if s.fallback && fell_back.is_none() {
+                        fell_back = Some(s);
+                    }
                 }
             }
-        }
-        let s = fell_back.expect("the NaN policy made the heuristic decide");
-        assert_eq!(s.policy_id, mini_decision::decision::HEURISTIC_ID);
-        assert!(s.policy_faults >= 1);
-        assert_eq!(s.agenda_priority, 2);
-        assert!(rejected >= 1, "undecodable faces were counted");
-        // Commands kept coming: the behaviour layer is never left without one.
-        let mut got_heuristic_command = false;
-        while let Ok(Some(Ok((c, _)))) = timeout(Duration::from_secs(2), commands.next()).await {
-            if c.fallback {
-                got_heuristic_command = true;
-                assert!(c.action_values.is_empty());
-                break;
+            let s = fell_back.expect("the NaN policy made the heuristic decide");
+            assert_eq!(s.policy_id, mini_decision::decision::HEURISTIC_ID);
+            assert!(s.policy_faults >= 1);
+            assert_eq!(s.agenda_priority, 2);
+            assert!(rejected >= 1, "undecodable faces were counted");
+            // Commands kept coming: the behaviour layer is never left without one.
+            let mut got_heuristic_command = false;
+            while let Ok(Some(Ok((c, _)))) = timeout(Duration::from_secs(2), commands.next()).await
+            {
+                if c.fallback {
+                    got_heuristic_command = true;
+                    assert!(c.action_values.is_empty());
+                    break;
+                }
             }
-        }
-        assert!(
-            got_heuristic_command,
-            "the heuristic's decision was published as a command"
-        );
-    });
+            assert!(
+                got_heuristic_command,
+                "the heuristic's decision was published as a command"
+            );
+        },
+    );
     assert!(summary.policy_faults >= 1);
     assert!(summary.inputs_rejected >= 1);
     std::fs::remove_dir_all(&dir).ok();
@@ -705,62 +723,67 @@ fn a_sensor_flood_is_counted_and_the_tick_goes_on() {
     let dir = temp_dir("flood");
     let mut cfg = config(&dir);
     cfg.diagnostics_period_s = 0.1;
-    let summary = beside_node(options(cfg, 166, None), |mut t| async move {
-        let faces = writer::<msg::Detection2DArray>(&mut t, "/mini/faces", FACES_TYPE);
-        let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
-        let diagnostics = reader::<msg::DiagnosticArray>(&mut t, "/diagnostics", DIAGNOSTICS_TYPE);
-        let spinner = t.spinner().unwrap();
-        tokio::spawn(spinner.spin());
-        let mut states = std::pin::pin!(states.async_stream());
-        let mut diagnostics = std::pin::pin!(diagnostics.async_stream());
-        // Until the node takes our faces: the writer is matched.
-        let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
-        loop {
-            assert!(tokio::time::Instant::now() < deadline, "faces never taken");
-            let _ = faces.publish(face_msg(0.95));
-            if let Ok(Some(Ok((s, _)))) = timeout(Duration::from_millis(50), states.next()).await
-                && s.user > 0.0
-            {
-                break;
-            }
-        }
-        // The flood, written without yielding: the node's loop (on this
-        // thread) takes nothing meanwhile.
-        const FLOOD: u64 = 5000;
-        for _ in 0..FLOOD {
-            let _ = faces.publish(face_msg(0.95));
-        }
-        let flooded = wall_ns();
-        let missed = timeout(Duration::from_secs(10), async {
+    let summary = beside_node(
+        options(cfg, domains::SENSOR_FLOOD, None),
+        |mut t| async move {
+            let faces = writer::<msg::Detection2DArray>(&mut t, "/mini/faces", FACES_TYPE);
+            let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
+            let diagnostics =
+                reader::<msg::DiagnosticArray>(&mut t, "/diagnostics", DIAGNOSTICS_TYPE);
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            let mut states = std::pin::pin!(states.async_stream());
+            let mut diagnostics = std::pin::pin!(diagnostics.async_stream());
+            // Until the node takes our faces: the writer is matched.
+            let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
             loop {
-                let (d, _) = diagnostics.next().await.unwrap().unwrap();
-                let value = |k: &str| {
-                    d.status[0]
-                        .values
-                        .iter()
-                        .find(|kv| kv.key == k)
-                        .map(|kv| kv.value.parse::<u64>().unwrap())
-                };
-                let missed = value("missed_faces").expect("missed_faces reported");
-                if d.header.stamp.as_nanos() > flooded && missed > 0 {
-                    return missed;
+                assert!(tokio::time::Instant::now() < deadline, "faces never taken");
+                let _ = faces.publish(face_msg(0.95));
+                if let Ok(Some(Ok((s, _)))) =
+                    timeout(Duration::from_millis(50), states.next()).await
+                    && s.user > 0.0
+                {
+                    break;
                 }
             }
-        })
-        .await
-        .expect("the flood is reported");
-        println!("flood: {missed} of {FLOOD} face messages missed");
-        assert!(
-            (FLOOD / 2..FLOOD).contains(&missed),
-            "{missed} of {FLOOD} missed"
-        );
-        // The tick went on: three more ticks, in order, after the flood.
-        let mut after = vec![next_state_after(&mut states, flooded).await.tick];
-        for _ in 0..2 {
-            after.push(next_state_after(&mut states, 0).await.tick);
-        }
-        assert!(after.windows(2).all(|w| w[0] < w[1]), "{after:?}");
-    });
+            // The flood, written without yielding: the node's loop (on this
+            // thread) takes nothing meanwhile.
+            const FLOOD: u64 = 5000;
+            for _ in 0..FLOOD {
+                let _ = faces.publish(face_msg(0.95));
+            }
+            let flooded = wall_ns();
+            let missed = timeout(Duration::from_secs(10), async {
+                loop {
+                    let (d, _) = diagnostics.next().await.unwrap().unwrap();
+                    let value = |k: &str| {
+                        d.status[0]
+                            .values
+                            .iter()
+                            .find(|kv| kv.key == k)
+                            .map(|kv| kv.value.parse::<u64>().unwrap())
+                    };
+                    let missed = value("missed_faces").expect("missed_faces reported");
+                    if d.header.stamp.as_nanos() > flooded && missed > 0 {
+                        return missed;
+                    }
+                }
+            })
+            .await
+            .expect("the flood is reported");
+            println!("flood: {missed} of {FLOOD} face messages missed");
+            assert!(
+                (FLOOD / 2..FLOOD).contains(&missed),
+                "{missed} of {FLOOD} missed"
+            );
+            // The tick went on: three more ticks, in order, after the flood.
+            let mut after = vec![next_state_after(&mut states, flooded).await.tick];
+            for _ in 0..2 {
+                after.push(next_state_after(&mut states, 0).await.tick);
+            }
+            assert!(after.windows(2).all(|w| w[0] < w[1]), "{after:?}");
+        },
+    );
     assert_eq!(summary.inputs_rejected, 0);
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -770,7 +793,7 @@ fn a_sensor_flood_is_counted_and_the_tick_goes_on() {
 #[test]
 fn remapped_names_are_the_ones_on_the_graph() {
     let dir = temp_dir("remap");
-    let mut opts = options(config(&dir), 168, None);
+    let mut opts = options(config(&dir), domains::REMAPPED_NAMES, None);
     let args: Vec<String> = [
         "-r",
         "__node:=brain",
@@ -867,29 +890,32 @@ fn a_late_joiner_gets_the_command_decided_before_it_started() {
     std::fs::write(models.join("wait.onnx"), always_wait()).unwrap();
     let mut cfg = config(&dir);
     cfg.policy_path = "wait.onnx".into();
-    let summary = beside_node(options(cfg, 169, None), |mut t| async move {
-        let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
-        let spinner = t.spinner().unwrap();
-        tokio::spawn(spinner.spin());
-        let mut states = std::pin::pin!(states.async_stream());
-        let tick = timeout(Duration::from_secs(20), async {
-            loop {
-                let (s, _) = states.next().await.unwrap().unwrap();
-                if s.tick >= 10 {
-                    return s.tick;
+    let summary = beside_node(
+        options(cfg, domains::LATE_JOINER, None),
+        |mut t| async move {
+            let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            let mut states = std::pin::pin!(states.async_stream());
+            let tick = timeout(Duration::from_secs(20), async {
+                loop {
+                    let (s, _) = states.next().await.unwrap().unwrap();
+                    if s.tick >= 10 {
+                        return s.tick;
+                    }
                 }
-            }
-        })
-        .await
-        .expect("the node ticks");
-        let late = latched_reader(&mut t, "/mini/decision/action");
-        let (cmd, _) = timeout(Duration::from_secs(10), late.async_take())
+            })
             .await
-            .expect("a late joiner receives the latched command")
-            .unwrap();
-        assert_eq!(cmd.action_name, "wait");
-        assert_eq!(cmd.tick, 1, "decided at the first tick, before tick {tick}");
-    });
+            .expect("the node ticks");
+            let late = latched_reader(&mut t, "/mini/decision/action");
+            let (cmd, _) = timeout(Duration::from_secs(10), late.async_take())
+                .await
+                .expect("a late joiner receives the latched command")
+                .unwrap();
+            assert_eq!(cmd.action_name, "wait");
+            assert_eq!(cmd.tick, 1, "decided at the first tick, before tick {tick}");
+        },
+    );
     assert_eq!(summary.commands, 1, "wait, once");
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -950,7 +976,7 @@ fn a_recording_replays_to_the_live_nodes_decisions() {
     saved.tick = 500;
     saved.values = [20.0, 80.0, 35.0, 60.0, 90.0, 15.0, 70.0];
     saved.save(&dir.join("state.json")).unwrap();
-    let mut opts = options(config(&dir), 165, None);
+    let mut opts = options(config(&dir), domains::RECORDING_REPLAYS, None);
     opts.record = Some(mini_decision::bag::recorder::RecorderConfig {
         dir: rec.clone(),
         max_bytes: 64 << 20,
@@ -1069,150 +1095,155 @@ fn dds_faults_show_on_diagnostics_and_the_node_keeps_deciding() {
     let dir = temp_dir("faults");
     let mut cfg = config(&dir);
     cfg.diagnostics_period_s = 0.1;
-    let summary = beside_node(options(cfg, 170, None), |mut t| async move {
-        let faces = writer::<msg::Detection2DArray>(&mut t, "/mini/faces", FACES_TYPE);
-        let light = writer::<msg::Illuminance>(&mut t, "/mini/light", LIGHT_TYPE);
-        let junk =
-            advertise::<NotFaces>(&mut t, &name("/mini/faces"), FACES_TYPE, sensor_qos()).unwrap();
-        let diagnostics = reader::<msg::DiagnosticArray>(&mut t, "/diagnostics", DIAGNOSTICS_TYPE);
-        let spinner = t.spinner().unwrap();
-        tokio::spawn(spinner.spin());
-        let mut diagnostics = std::pin::pin!(diagnostics.async_stream());
-        let lux = |ns: i64| msg::Illuminance {
-            header: msg::Header::at(ns, "light"),
-            illuminance: 200.0,
-            variance: 0.0,
-        };
-        // The latest /diagnostics values published after `since`, as text.
-        let mut report = async |since: i64| {
-            timeout(Duration::from_secs(10), async {
-                loop {
-                    let (d, _) = diagnostics.next().await.unwrap().unwrap();
-                    if d.header.stamp.as_nanos() > since {
-                        let s = &d.status[0];
-                        let v: std::collections::BTreeMap<String, String> = s
-                            .values
-                            .iter()
-                            .map(|kv| (kv.key.clone(), kv.value.clone()))
-                            .collect();
-                        return (s.message.clone(), v);
+    let summary = beside_node(
+        options(cfg, domains::DDS_FAULTS, None),
+        |mut t| async move {
+            let faces = writer::<msg::Detection2DArray>(&mut t, "/mini/faces", FACES_TYPE);
+            let light = writer::<msg::Illuminance>(&mut t, "/mini/light", LIGHT_TYPE);
+            let junk =
+                advertise::<NotFaces>(&mut t, &name("/mini/faces"), FACES_TYPE, sensor_qos())
+                    .unwrap();
+            let diagnostics =
+                reader::<msg::DiagnosticArray>(&mut t, "/diagnostics", DIAGNOSTICS_TYPE);
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            let mut diagnostics = std::pin::pin!(diagnostics.async_stream());
+            let lux = |ns: i64| msg::Illuminance {
+                header: msg::Header::at(ns, "light"),
+                illuminance: 200.0,
+                variance: 0.0,
+            };
+            // The latest /diagnostics values published after `since`, as text.
+            let mut report = async |since: i64| {
+                timeout(Duration::from_secs(10), async {
+                    loop {
+                        let (d, _) = diagnostics.next().await.unwrap().unwrap();
+                        if d.header.stamp.as_nanos() > since {
+                            let s = &d.status[0];
+                            let v: std::collections::BTreeMap<String, String> = s
+                                .values
+                                .iter()
+                                .map(|kv| (kv.key.clone(), kv.value.clone()))
+                                .collect();
+                            return (s.message.clone(), v);
+                        }
                     }
+                })
+                .await
+                .expect("/diagnostics keeps coming")
+            };
+            let n = |v: &std::collections::BTreeMap<String, String>, k: &str| -> u64 {
+                v[k].parse().unwrap()
+            };
+            // Healthy: both streams flowing until neither is stale.
+            let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+            let (_, healthy) = loop {
+                assert!(tokio::time::Instant::now() < deadline, "inputs never taken");
+                let _ = faces.publish(face_msg(0.95));
+                let _ = light.publish(lux(wall_ns()));
+                sleep(Duration::from_millis(50)).await;
+                let r = report(wall_ns()).await;
+                if r.1["face_stale"] == "false" && r.1["light_stale"] == "false" {
+                    break r;
                 }
-            })
-            .await
-            .expect("/diagnostics keeps coming")
-        };
-        let n = |v: &std::collections::BTreeMap<String, String>, k: &str| -> u64 {
-            v[k].parse().unwrap()
-        };
-        // Healthy: both streams flowing until neither is stale.
-        let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
-        let (_, healthy) = loop {
-            assert!(tokio::time::Instant::now() < deadline, "inputs never taken");
-            let _ = faces.publish(face_msg(0.95));
-            let _ = light.publish(lux(wall_ns()));
-            sleep(Duration::from_millis(50)).await;
-            let r = report(wall_ns()).await;
-            if r.1["face_stale"] == "false" && r.1["light_stale"] == "false" {
-                break r;
+            };
+            let mut rows = vec![("healthy", healthy.clone())];
+            let keep_faces = |faces: &ros2_client::Publisher<msg::Detection2DArray>| {
+                let _ = faces.publish(face_msg(0.95));
+            };
+
+            // Malformed samples on the faces topic.
+            for _ in 0..20 {
+                let _ = junk.publish(NotFaces { frame: 1 });
+                keep_faces(&faces);
+                sleep(Duration::from_millis(10)).await;
             }
-        };
-        let mut rows = vec![("healthy", healthy.clone())];
-        let keep_faces = |faces: &ros2_client::Publisher<msg::Detection2DArray>| {
-            let _ = faces.publish(face_msg(0.95));
-        };
-
-        // Malformed samples on the faces topic.
-        for _ in 0..20 {
-            let _ = junk.publish(NotFaces { frame: 1 });
-            keep_faces(&faces);
-            sleep(Duration::from_millis(10)).await;
-        }
-        let (_, v) = report(wall_ns()).await;
-        assert!(n(&v, "rejected_undecodable") >= 10, "{v:?}");
-        rows.push(("20 malformed face samples", v));
-
-        // Reordered: light stamped a second before the last accepted one.
-        let now = wall_ns();
-        let _ = light.publish(lux(now));
-        for _ in 0..5 {
-            let _ = light.publish(lux(now - 1_000_000_000));
-            keep_faces(&faces);
-            sleep(Duration::from_millis(10)).await;
-        }
-        let (_, v) = report(wall_ns()).await;
-        assert!(
-            n(&v, "rejected_out_of_order") >= n(&healthy, "rejected_out_of_order") + 4,
-            "{v:?}"
-        );
-        rows.push(("5 light samples 1 s out of order", v));
-
-        // Stamped ahead: ten seconds in the future (the limit is one).
-        for _ in 0..5 {
-            let _ = light.publish(lux(wall_ns() + 10_000_000_000));
-            keep_faces(&faces);
-            sleep(Duration::from_millis(10)).await;
-        }
-        let (_, v) = report(wall_ns()).await;
-        assert!(n(&v, "rejected_future_stamp") >= 4, "{v:?}");
-        rows.push(("5 light samples stamped 10 s ahead", v));
-
-        // The peer's clock steps back an hour and stays there: after a run
-        // of such samples the stream restarts from the new clock.
-        let before = n(&rows.last().unwrap().1, "stamp_clock_steps");
-        for _ in 0..30 {
-            let _ = light.publish(lux(wall_ns() - 3_600_000_000_000));
-            keep_faces(&faces);
-            sleep(Duration::from_millis(10)).await;
-        }
-        let (_, v) = report(wall_ns()).await;
-        assert!(n(&v, "stamp_clock_steps") > before, "{v:?}");
-        assert_eq!(v["light_stale"], "false", "{v:?}");
-        rows.push(("light clock stepped back 1 h (30 samples)", v));
-
-        // The peer vanishes: faces stale after face_timeout_s (1 s)...
-        sleep(Duration::from_millis(1500)).await;
-        let (message, v) = report(wall_ns()).await;
-        assert_eq!(v["face_stale"], "true", "{v:?}");
-        assert!(message.contains("faces stale"), "{message}");
-        let tick_gone: u64 = n(&v, "tick");
-        rows.push(("faces silent 1.5 s", v));
-        // ...and returns: fresh again, and the tick went on throughout.
-        let deadline = tokio::time::Instant::now() + Duration::from_secs(10);
-        let v = loop {
-            assert!(
-                tokio::time::Instant::now() < deadline,
-                "faces never fresh again"
-            );
-            keep_faces(&faces);
-            sleep(Duration::from_millis(50)).await;
             let (_, v) = report(wall_ns()).await;
-            if v["face_stale"] == "false" {
-                break v;
-            }
-        };
-        assert!(n(&v, "tick") > tick_gone, "{v:?}");
-        assert!(n(&v, "tick") > n(&healthy, "tick") + 20, "{v:?}");
-        rows.push(("faces back", v));
+            assert!(n(&v, "rejected_undecodable") >= 10, "{v:?}");
+            rows.push(("20 malformed face samples", v));
 
-        let keys = [
-            "tick",
-            "face_stale",
-            "light_stale",
-            "rejected_undecodable",
-            "rejected_out_of_order",
-            "rejected_future_stamp",
-            "stamp_clock_steps",
-            "missed_faces",
-            "ticks_skipped",
-        ];
-        println!("| phase | {} |", keys.join(" | "));
-        println!("|---|{}", "---|".repeat(keys.len()));
-        for (phase, v) in &rows {
-            let cells: Vec<&str> = keys.iter().map(|k| v[*k].as_str()).collect();
-            println!("| {phase} | {} |", cells.join(" | "));
-        }
-    });
+            // Reordered: light stamped a second before the last accepted one.
+            let now = wall_ns();
+            let _ = light.publish(lux(now));
+            for _ in 0..5 {
+                let _ = light.publish(lux(now - 1_000_000_000));
+                keep_faces(&faces);
+                sleep(Duration::from_millis(10)).await;
+            }
+            let (_, v) = report(wall_ns()).await;
+            assert!(
+                n(&v, "rejected_out_of_order") >= n(&healthy, "rejected_out_of_order") + 4,
+                "{v:?}"
+            );
+            rows.push(("5 light samples 1 s out of order", v));
+
+            // Stamped ahead: ten seconds in the future (the limit is one).
+            for _ in 0..5 {
+                let _ = light.publish(lux(wall_ns() + 10_000_000_000));
+                keep_faces(&faces);
+                sleep(Duration::from_millis(10)).await;
+            }
+            let (_, v) = report(wall_ns()).await;
+            assert!(n(&v, "rejected_future_stamp") >= 4, "{v:?}");
+            rows.push(("5 light samples stamped 10 s ahead", v));
+
+            // The peer's clock steps back an hour and stays there: after a run
+            // of such samples the stream restarts from the new clock.
+            let before = n(&rows.last().unwrap().1, "stamp_clock_steps");
+            for _ in 0..30 {
+                let _ = light.publish(lux(wall_ns() - 3_600_000_000_000));
+                keep_faces(&faces);
+                sleep(Duration::from_millis(10)).await;
+            }
+            let (_, v) = report(wall_ns()).await;
+            assert!(n(&v, "stamp_clock_steps") > before, "{v:?}");
+            assert_eq!(v["light_stale"], "false", "{v:?}");
+            rows.push(("light clock stepped back 1 h (30 samples)", v));
+
+            // The peer vanishes: faces stale after face_timeout_s (1 s)...
+            sleep(Duration::from_millis(1500)).await;
+            let (message, v) = report(wall_ns()).await;
+            assert_eq!(v["face_stale"], "true", "{v:?}");
+            assert!(message.contains("faces stale"), "{message}");
+            let tick_gone: u64 = n(&v, "tick");
+            rows.push(("faces silent 1.5 s", v));
+            // ...and returns: fresh again, and the tick went on throughout.
+            let deadline = tokio::time::Instant::now() + Duration::from_secs(10);
+            let v = loop {
+                assert!(
+                    tokio::time::Instant::now() < deadline,
+                    "faces never fresh again"
+                );
+                keep_faces(&faces);
+                sleep(Duration::from_millis(50)).await;
+                let (_, v) = report(wall_ns()).await;
+                if v["face_stale"] == "false" {
+                    break v;
+                }
+            };
+            assert!(n(&v, "tick") > tick_gone, "{v:?}");
+            assert!(n(&v, "tick") > n(&healthy, "tick") + 20, "{v:?}");
+            rows.push(("faces back", v));
+
+            let keys = [
+                "tick",
+                "face_stale",
+                "light_stale",
+                "rejected_undecodable",
+                "rejected_out_of_order",
+                "rejected_future_stamp",
+                "stamp_clock_steps",
+                "missed_faces",
+                "ticks_skipped",
+            ];
+            println!("| phase | {} |", keys.join(" | "));
+            println!("|---|{}", "---|".repeat(keys.len()));
+            for (phase, v) in &rows {
+                let cells: Vec<&str> = keys.iter().map(|k| v[*k].as_str()).collect();
+                println!("| {phase} | {} |", cells.join(" | "));
+            }
+        },
+    );
     assert!(summary.inputs_rejected >= 10);
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -1237,95 +1268,99 @@ fn a_bad_policy_at_start_is_refused_loudly_and_a_faulting_swap_rolls_back() {
     cfg.policy_path = "corrupt.onnx".into();
     cfg.diagnostics_period_s = 0.1;
     cfg.tick_period_s = 0.05;
-    let summary = beside_node(options(cfg, 171, None), |mut t| async move {
-        let diagnostics = reader::<msg::DiagnosticArray>(&mut t, "/diagnostics", DIAGNOSTICS_TYPE);
-        let setter = param_client(&mut t, "/mini_decision", "set_parameters", "SetParameters");
-        let getter = param_client(&mut t, "/mini_decision", "get_parameters", "GetParameters");
-        let rosout = rosout_reader(&mut t);
-        let spinner = t.spinner().unwrap();
-        tokio::spawn(spinner.spin());
-        let mut diagnostics = std::pin::pin!(diagnostics.async_stream());
-        // The first /diagnostics status published after `since`.
-        let mut status = async |since: i64| {
-            timeout(Duration::from_secs(10), async {
-                loop {
-                    let (d, _) = diagnostics.next().await.unwrap().unwrap();
-                    if d.header.stamp.as_nanos() > since {
-                        return d.status[0].clone();
+    let summary = beside_node(
+        options(cfg, domains::BAD_POLICY_AT_START, None),
+        |mut t| async move {
+            let diagnostics =
+                reader::<msg::DiagnosticArray>(&mut t, "/diagnostics", DIAGNOSTICS_TYPE);
+            let setter = param_client(&mut t, "/mini_decision", "set_parameters", "SetParameters");
+            let getter = param_client(&mut t, "/mini_decision", "get_parameters", "GetParameters");
+            let rosout = rosout_reader(&mut t);
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            let mut diagnostics = std::pin::pin!(diagnostics.async_stream());
+            // The first /diagnostics status published after `since`.
+            let mut status = async |since: i64| {
+                timeout(Duration::from_secs(10), async {
+                    loop {
+                        let (d, _) = diagnostics.next().await.unwrap().unwrap();
+                        if d.header.stamp.as_nanos() > since {
+                            return d.status[0].clone();
+                        }
                     }
-                }
-            })
-            .await
-            .expect("/diagnostics keeps coming")
-        };
-        let value = |s: &msg::DiagnosticStatus, k: &str| {
-            s.values
-                .iter()
-                .find(|kv| kv.key == k)
-                .unwrap()
-                .value
-                .clone()
-        };
+                })
+                .await
+                .expect("/diagnostics keeps coming")
+            };
+            let value = |s: &msg::DiagnosticStatus, k: &str| {
+                s.values
+                    .iter()
+                    .find(|kv| kv.key == k)
+                    .unwrap()
+                    .value
+                    .clone()
+            };
 
-        // Started, on the embedded policy, with the refusal as an error.
-        let s = status(0).await;
-        assert_eq!(s.level, msg::DiagnosticStatus::ERROR, "{}", s.message);
-        assert!(
-            s.message.contains("corrupt.onnx refused at start"),
-            "{}",
-            s.message
-        );
-        assert_eq!(value(&s, "active_policy"), embedded);
-        let log = logged(&rosout, "corrupt.onnx refused at start").await;
-        assert_eq!(log.level, ros2_client::log::Log::ERROR);
-        assert_eq!(
-            get_param(&t, &getter, "policy_path").await,
-            ParameterValue::String(String::new()),
-            "the parameter names what decides"
-        );
+            // Started, on the embedded policy, with the refusal as an error.
+            let s = status(0).await;
+            assert_eq!(s.level, msg::DiagnosticStatus::ERROR, "{}", s.message);
+            assert!(
+                s.message.contains("corrupt.onnx refused at start"),
+                "{}",
+                s.message
+            );
+            assert_eq!(value(&s, "active_policy"), embedded);
+            let log = logged(&rosout, "corrupt.onnx refused at start").await;
+            assert_eq!(log.level, ros2_client::log::Log::ERROR);
+            assert_eq!(
+                get_param(&t, &getter, "policy_path").await,
+                ParameterValue::String(String::new()),
+                "the parameter names what decides"
+            );
 
-        // A valid file clears the error.
-        let (ok, reason) = set_param(&t, &setter, "policy_path", "ddqn.onnx").await;
-        assert!(ok, "{reason}");
-        let s = status(wall_ns()).await;
-        assert!(s.level < msg::DiagnosticStatus::ERROR, "{}", s.message);
-        assert_eq!(value(&s, "active_policy"), ddqn);
+            // A valid file clears the error.
+            let (ok, reason) = set_param(&t, &setter, "policy_path", "ddqn.onnx").await;
+            assert!(ok, "{reason}");
+            let s = status(wall_ns()).await;
+            assert!(s.level < msg::DiagnosticStatus::ERROR, "{}", s.message);
+            assert_eq!(value(&s, "active_policy"), ddqn);
 
-        // On probation, ddqn now overruns every tick: it is rolled back to
-        // the embedded policy, which the parameter names again.
-        let (ok, reason) = set_value(
-            &t,
-            &setter,
-            "inference_deadline_ms",
-            ParameterValue::Double(1e-4),
-        )
-        .await;
-        assert!(ok, "{reason}");
-        let log = logged(&rosout, "rolled back").await;
-        assert_eq!(log.level, ros2_client::log::Log::ERROR);
-        assert!(
-            log.msg
-                .contains(&format!("policy {ddqn} rolled back to {embedded}")),
-            "{}",
-            log.msg
-        );
-        let s = status(wall_ns()).await;
-        assert_eq!(s.level, msg::DiagnosticStatus::ERROR);
-        assert!(s.message.contains("rolled back"), "{}", s.message);
-        assert_eq!(value(&s, "active_policy"), embedded);
-        assert_eq!(
-            get_param(&t, &getter, "policy_path").await,
-            ParameterValue::String(String::new())
-        );
-        let (ok, reason) = set_value(
-            &t,
-            &setter,
-            "inference_deadline_ms",
-            ParameterValue::Double(1000.0),
-        )
-        .await;
-        assert!(ok, "{reason}");
-    });
+            // On probation, ddqn now overruns every tick: it is rolled back to
+            // the embedded policy, which the parameter names again.
+            let (ok, reason) = set_value(
+                &t,
+                &setter,
+                "inference_deadline_ms",
+                ParameterValue::Double(1e-4),
+            )
+            .await;
+            assert!(ok, "{reason}");
+            let log = logged(&rosout, "rolled back").await;
+            assert_eq!(log.level, ros2_client::log::Log::ERROR);
+            assert!(
+                log.msg
+                    .contains(&format!("policy {ddqn} rolled back to {embedded}")),
+                "{}",
+                log.msg
+            );
+            let s = status(wall_ns()).await;
+            assert_eq!(s.level, msg::DiagnosticStatus::ERROR);
+            assert!(s.message.contains("rolled back"), "{}", s.message);
+            assert_eq!(value(&s, "active_policy"), embedded);
+            assert_eq!(
+                get_param(&t, &getter, "policy_path").await,
+                ParameterValue::String(String::new())
+            );
+            let (ok, reason) = set_value(
+                &t,
+                &setter,
+                "inference_deadline_ms",
+                ParameterValue::Double(1000.0),
+            )
+            .await;
+            assert!(ok, "{reason}");
+        },
+    );
     assert!(summary.ticks > 20, "it decided throughout: {summary:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -1357,7 +1392,7 @@ fn simulated_time_drives_the_ticks_and_replays_to_the_same_decisions() {
     let rec = dir.join("rec");
     let mut cfg = config(&dir);
     cfg.use_sim_time = true;
-    let mut opts = options(cfg, 172, None);
+    let mut opts = options(cfg, domains::SIMULATED_TIME, None);
     opts.record = Some(mini_decision::bag::recorder::RecorderConfig {
         dir: rec.clone(),
         max_bytes: 64 << 20,
@@ -1481,49 +1516,52 @@ fn a_simulated_clock_that_jumps_back_restarts_the_schedule() {
     let dir = temp_dir("simback");
     let mut cfg = config(&dir);
     cfg.use_sim_time = true;
-    beside_node(options(cfg, 173, None), |mut t| async move {
-        let clock = clock_writer(&mut t);
-        let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
-        let rosout = rosout_reader(&mut t);
-        let spinner = t.spinner().unwrap();
-        tokio::spawn(spinner.spin());
-        let mut states = std::pin::pin!(states.async_stream());
-        let mut now = SIM_EPOCH + 3_600_000_000_000;
-        // Ticking in the later hour...
-        timeout(Duration::from_secs(20), async {
-            loop {
-                now += 50_000_000;
-                let _ = clock.publish(clock_at(now));
-                if let Ok(Some(Ok((s, _)))) =
-                    timeout(Duration::from_millis(30), states.next()).await
-                    && s.tick >= 3
-                {
-                    return;
+    beside_node(
+        options(cfg, domains::CLOCK_JUMPS_BACK, None),
+        |mut t| async move {
+            let clock = clock_writer(&mut t);
+            let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
+            let rosout = rosout_reader(&mut t);
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            let mut states = std::pin::pin!(states.async_stream());
+            let mut now = SIM_EPOCH + 3_600_000_000_000;
+            // Ticking in the later hour...
+            timeout(Duration::from_secs(20), async {
+                loop {
+                    now += 50_000_000;
+                    let _ = clock.publish(clock_at(now));
+                    if let Ok(Some(Ok((s, _)))) =
+                        timeout(Duration::from_millis(30), states.next()).await
+                        && s.tick >= 3
+                    {
+                        return;
+                    }
                 }
-            }
-        })
-        .await
-        .expect("ticks on /clock");
-        // ...then back to the epoch: ticks resume there.
-        now = SIM_EPOCH;
-        let back = timeout(Duration::from_secs(10), async {
-            loop {
-                now += 50_000_000;
-                let _ = clock.publish(clock_at(now));
-                if let Ok(Some(Ok((s, _)))) =
-                    timeout(Duration::from_millis(30), states.next()).await
-                    && s.header.stamp.as_nanos() < SIM_EPOCH + 3_600_000_000_000
-                {
-                    return s;
+            })
+            .await
+            .expect("ticks on /clock");
+            // ...then back to the epoch: ticks resume there.
+            now = SIM_EPOCH;
+            let back = timeout(Duration::from_secs(10), async {
+                loop {
+                    now += 50_000_000;
+                    let _ = clock.publish(clock_at(now));
+                    if let Ok(Some(Ok((s, _)))) =
+                        timeout(Duration::from_millis(30), states.next()).await
+                        && s.header.stamp.as_nanos() < SIM_EPOCH + 3_600_000_000_000
+                    {
+                        return s;
+                    }
                 }
-            }
-        })
-        .await
-        .expect("ticks after the clock went back");
-        assert!(back.header.stamp.as_nanos() >= SIM_EPOCH);
-        let log = logged(&rosout, "/clock went back 3600").await;
-        assert_eq!(log.level, ros2_client::log::Log::WARN);
-    });
+            })
+            .await
+            .expect("ticks after the clock went back");
+            assert!(back.header.stamp.as_nanos() >= SIM_EPOCH);
+            let log = logged(&rosout, "/clock went back 3600").await;
+            assert_eq!(log.level, ros2_client::log::Log::WARN);
+        },
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -1573,7 +1611,7 @@ fn the_lifecycle_configures_activates_deactivates_and_shuts_down() {
     let dir = temp_dir("lifecycle");
     let mut cfg = config(&dir);
     cfg.autostart = false;
-    let summary = beside_node(options(cfg, 174, None), |mut t| async move {
+    let summary = beside_node(options(cfg, domains::LIFECYCLE, None), |mut t| async move {
         let change = lifecycle_client::<ChangeStateRequest, ChangeStateResponse>(
             &mut t,
             "change_state",
@@ -1705,51 +1743,54 @@ fn a_peer_of_another_distribution_is_named_in_the_log() {
     use mini_decision::ros::distro::{self, ParticipantEntities, layouts};
     use ros2_client::dds::rustdds::{DomainParticipantBuilder, TopicKind};
     let dir = temp_dir("distro");
-    beside_node(options(config(&dir), 175, None), |mut t| async move {
-        let rosout = rosout_reader(&mut t);
-        let spinner = t.spinner().unwrap();
-        tokio::spawn(spinner.spin());
-        // A bare participant that writes its nodes as the other distribution does.
-        let dp = DomainParticipantBuilder::new(175)
-            .with_only_networks([std::net::IpAddr::from([127, 0, 0, 1])])
-            .build()
-            .unwrap();
-        let qos = dds::discovery_qos();
-        let topic = dp
-            .create_topic(
-                distro::TOPIC.into(),
-                distro::TYPE.into(),
-                &qos,
-                TopicKind::NoKey,
-            )
-            .unwrap();
-        let writer = dp
-            .create_publisher(&qos)
-            .unwrap()
-            .create_datawriter_no_key_cdr::<layouts::Other>(&topic, None)
-            .unwrap();
-        let json = serde_json::json!({
-            "gid": {"data": vec![9u8; if layouts::OTHER == "humble" { 24 } else { 16 }]},
-            "node_entities_info_seq": [{
-                "node_namespace": "/",
-                "node_name": "face_detector",
-                "reader_gid_seq": [],
-                "writer_gid_seq": [],
-            }],
-        });
-        let entry: ParticipantEntities<_> = serde_json::from_value(json).unwrap();
-        writer.write(entry, None).unwrap();
-        let log = logged(&rosout, "discovery format").await;
-        assert_eq!(log.level, ros2_client::log::Log::WARN);
-        assert!(log.msg.contains("/face_detector"), "{}", log.msg);
-        assert!(
-            !log.msg.contains("tester"),
-            "a peer of this build's distribution: {}",
-            log.msg
-        );
-        assert!(log.msg.contains(layouts::OTHER_FEATURES), "{}", log.msg);
-        drop(writer);
-    });
+    beside_node(
+        options(config(&dir), domains::OTHER_DISTRIBUTION, None),
+        |mut t| async move {
+            let rosout = rosout_reader(&mut t);
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            // A bare participant that writes its nodes as the other distribution does.
+            let dp = DomainParticipantBuilder::new(domains::OTHER_DISTRIBUTION)
+                .with_only_networks([std::net::IpAddr::from([127, 0, 0, 1])])
+                .build()
+                .unwrap();
+            let qos = dds::discovery_qos();
+            let topic = dp
+                .create_topic(
+                    distro::TOPIC.into(),
+                    distro::TYPE.into(),
+                    &qos,
+                    TopicKind::NoKey,
+                )
+                .unwrap();
+            let writer = dp
+                .create_publisher(&qos)
+                .unwrap()
+                .create_datawriter_no_key_cdr::<layouts::Other>(&topic, None)
+                .unwrap();
+            let json = serde_json::json!({
+                "gid": {"data": vec![9u8; if layouts::OTHER == "humble" { 24 } else { 16 }]},
+                "node_entities_info_seq": [{
+                    "node_namespace": "/",
+                    "node_name": "face_detector",
+                    "reader_gid_seq": [],
+                    "writer_gid_seq": [],
+                }],
+            });
+            let entry: ParticipantEntities<_> = serde_json::from_value(json).unwrap();
+            writer.write(entry, None).unwrap();
+            let log = logged(&rosout, "discovery format").await;
+            assert_eq!(log.level, ros2_client::log::Log::WARN);
+            assert!(log.msg.contains("/face_detector"), "{}", log.msg);
+            assert!(
+                !log.msg.contains("tester"),
+                "a peer of this build's distribution: {}",
+                log.msg
+            );
+            assert!(log.msg.contains(layouts::OTHER_FEATURES), "{}", log.msg);
+            drop(writer);
+        },
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -1765,7 +1806,7 @@ fn on_cyclone_dds_the_services_speak_its_mapping() {
     };
     let dir = temp_dir("cyclone");
     std::fs::create_dir_all(dir.join("models")).unwrap();
-    let mut opts = options(config(&dir), 176, None);
+    let mut opts = options(config(&dir), domains::CYCLONE_SERVICES, None);
     opts.rmw_implementation = Some("rmw_cyclonedds_cpp".into());
     beside_node(opts, |mut t| async move {
         // The spinner first: it follows the clients' matches as they happen.

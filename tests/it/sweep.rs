@@ -3,7 +3,8 @@
 //! paths), the child-process pool and the aggregation's refusals.
 
 use mini_decision::compare::runs::Sweep;
-use mini_decision::compare::sweep::{self, Children, shell_quote};
+use mini_decision::compare::shell;
+use mini_decision::compare::sweep::{self, Children};
 use mini_decision::learn::algo::Algo;
 use mini_decision::model::Model;
 use mini_decision::world::SimConfig;
@@ -62,9 +63,9 @@ fn quoted_words_survive_the_shell() {
         "",
         "-x=1,2",
     ] {
-        assert_eq!(shell_words(&shell_quote(word)), [word], "{word:?}");
+        assert_eq!(shell_words(&shell::word(word)), [word], "{word:?}");
     }
-    assert_eq!(shell_quote("runs/dqn/seed-0"), "runs/dqn/seed-0");
+    assert_eq!(shell::word("runs/dqn/seed-0"), "runs/dqn/seed-0");
 }
 
 #[test]

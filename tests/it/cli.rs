@@ -164,7 +164,7 @@ fn bad_arguments_fail_cleanly() {
 fn bad_config_files_fail_cleanly() {
     let dir = std::env::temp_dir().join(format!("mini-decision-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let model = include_str!("../config/model.yaml");
+    let model = include_str!("../../config/model.yaml");
     let cases = [
         (
             "unknown.yaml",
@@ -363,7 +363,7 @@ fn the_node_runs_with_a_simulated_robot() {
         ])
         .args(["--ros-args", "-p"])
         .arg(format!("state_file:={}", state.display()))
-        .env("ROS_DOMAIN_ID", "167")
+        .env("ROS_DOMAIN_ID", crate::domains::CLI_NODE.to_string())
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         .output()
         .expect("the binary runs");

@@ -1,0 +1,33 @@
+//! The integration tests, one binary: each module links the library, burn,
+//! tract and the DDS stack once instead of once a file.
+//!
+//! `cargo test --release` runs the fast ones. The slow ones are `#[ignore]`d:
+//! CI runs them all but CartPole's, `cargo test --release -- --ignored --skip
+//! cartpole::` (`docs/testing.md`); the CartPole learning checks take hours
+//! and are run by hand (`docs/cartpole.md`).
+
+mod domains;
+
+mod bag;
+mod cartpole;
+mod cli;
+mod compare;
+mod config;
+mod crash;
+mod decision;
+mod env;
+mod fuzz;
+mod gym_trajectory;
+mod layers;
+mod learn;
+mod model;
+mod msg_drift;
+mod node_loopback;
+mod onnx;
+mod planner;
+mod properties;
+mod reward;
+mod select;
+mod soak;
+mod sweep;
+mod train_cli;
