@@ -5,8 +5,9 @@
 
 use super::background::BackgroundWriter;
 use super::{BagError, BagInputs, BagWriter};
-use crate::decision::{DecisionLoop, InputConfig, TickOutput, ValuePolicy};
+use crate::decision::{DecisionLoop, InputConfig, TickOutput};
 use crate::model::Model;
+use crate::policy::Policy;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -56,7 +57,7 @@ fn is_zero(n: &u64) -> bool {
 pub fn replay(
     bag: &BagInputs,
     model: Model,
-    policy: Box<dyn ValuePolicy>,
+    policy: Box<dyn Policy>,
     inputs: InputConfig,
     opts: &ReplayOptions,
     on_tick: impl FnMut(i64, &TickOutput) -> Result<(), BagError>,
@@ -68,8 +69,8 @@ pub fn replay(
 pub fn replay_with_shadow(
     bag: &BagInputs,
     model: Model,
-    policy: Box<dyn ValuePolicy>,
-    shadow: Option<Box<dyn ValuePolicy>>,
+    policy: Box<dyn Policy>,
+    shadow: Option<Box<dyn Policy>>,
     inputs: InputConfig,
     opts: &ReplayOptions,
     mut on_tick: impl FnMut(i64, &TickOutput) -> Result<(), BagError>,

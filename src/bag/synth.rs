@@ -6,9 +6,10 @@
 //! bag with the same policy reproduces them.
 
 use super::{BagError, BagWriter, InputTopics};
-use crate::decision::{DecisionLoop, Input, InputConfig, ValuePolicy, action_of_code};
+use crate::decision::{DecisionLoop, Input, InputConfig, action_of_code};
 use crate::model::{Action, AgendaKind, Model};
 use crate::msg;
+use crate::policy::Policy;
 use crate::world::{SimConfig, SimWorld, World, sim::Init};
 use std::io::{Seek, Write};
 
@@ -63,7 +64,7 @@ pub fn synth<W: Write + Seek>(
     topics: &InputTopics,
     model: &Model,
     sim: SimConfig,
-    policy: Box<dyn ValuePolicy>,
+    policy: Box<dyn Policy>,
     inputs: InputConfig,
     minutes: f64,
     seed: u64,

@@ -5,8 +5,8 @@ use anyhow::{Context, Result};
 use clap::Args;
 use mini_decision::bag::replay::{ReplayOptions, output_bag, replay, replay_with_shadow};
 use mini_decision::bag::{BagWriter, InputTopics, read_inputs, synth};
-use mini_decision::decision::ValuePolicy;
 use mini_decision::model::{Model, ModelConfig};
+use mini_decision::policy::Policy;
 use mini_decision::policy::onnx::OnnxPolicy;
 use mini_decision::ros::params::NodeConfig;
 use std::path::{Path, PathBuf};
@@ -143,7 +143,7 @@ pub fn replay_bag(args: &ReplayArgs) -> Result<()> {
     let (mut cfg, model) = args.node.load()?;
     // Bags hold names in the root namespace.
     cfg.topics = cfg.topics.absolute();
-    let policy: Box<dyn ValuePolicy> = match &args.policy {
+    let policy: Box<dyn Policy> = match &args.policy {
         Some(p) => Box::new(OnnxPolicy::load(p)?),
         None if cfg.policy_path.is_empty() => Box::new(OnnxPolicy::shipped()?),
         None => Box::new(OnnxPolicy::load(
@@ -168,7 +168,7 @@ pub fn replay_bag(args: &ReplayArgs) -> Result<()> {
     };
     // The other policy twice: as a shadow on the same states, and on its own.
     let load_other = || args.compare.as_deref().map(OnnxPolicy::load).transpose();
-    let shadow = load_other()?.map(|p| Box::new(p) as Box<dyn ValuePolicy>);
+    let shadow = load_other()?.map(|p| Box::new(p) as Box<dyn Policy>);
     let compare = load_other()?;
     let mut decided: Vec<(u64, String)> = Vec::new();
     let summary = replay_with_shadow(

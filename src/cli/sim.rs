@@ -6,7 +6,7 @@ use clap::{Args, ValueEnum};
 use mini_decision::env::{DEFAULT_MAX_STEPS, End, Env, EnvOptions, EpisodeSummary, MeanSummary};
 use mini_decision::eval::run_episodes;
 use mini_decision::policy::onnx::OnnxPolicy;
-use mini_decision::policy::{Agent, Baseline, Planner, PlannerConfig};
+use mini_decision::policy::{Baseline, Planner, PlannerConfig, Policy};
 
 use mini_decision::world::sim::Init;
 use serde::Serialize;
@@ -92,13 +92,15 @@ pub fn run(args: &SimArgs) -> Result<()> {
         planner || (args.planner_config.is_none() && args.planner_budget.is_none()),
         "--planner-config and --planner-budget apply only to --baseline planner"
     );
-    let onnx = |p: OnnxPolicy| -> Box<dyn Agent + Send> {
+    // The summary line names the policy and says what it is.
+    let onnx = |p: OnnxPolicy| -> (Box<dyn Policy>, String) {
         if let Some(w) = p.model_mismatch(&model) {
             eprintln!("warning: {w}");
         }
-        Box::new(p)
+        let what = format!("{} from {}", p.algorithm().unwrap_or("onnx"), p.origin());
+        (Box::new(p), what)
     };
-    let mut policy = match (&args.policy, args.baseline) {
+    let (mut policy, what): (Box<dyn Policy>, String) = match (&args.policy, args.baseline) {
         (Some(path), _) => onnx(OnnxPolicy::load(path)?),
         (None, Some(Baseline::Planner)) => {
             let mut cfg = match &args.planner_config {
@@ -108,9 +110,10 @@ pub fn run(args: &SimArgs) -> Result<()> {
             if let Some(budget) = &args.planner_budget {
                 cfg = cfg.with_budget(budget)?;
             }
-            Box::new(Planner::new(cfg, args.seed))
+            let what = cfg.to_string();
+            (Box::new(Planner::new(cfg, args.seed)), what)
         }
-        (None, Some(b)) => b.build(&model, args.seed),
+        (None, Some(b)) => (b.build(&model, args.seed), "baseline".into()),
         (None, None) => onnx(OnnxPolicy::shipped()?),
     };
     let options = EnvOptions {
@@ -149,7 +152,7 @@ pub fn run(args: &SimArgs) -> Result<()> {
     let survived = episodes.iter().filter(|e| e.end == End::Survived).count();
     if json {
         let report = Report {
-            policy: policy.label(),
+            policy: policy.name().to_string(),
             seed: args.seed,
             init: match args.init {
                 InitArg::Random => "random",
@@ -166,8 +169,8 @@ pub fn run(args: &SimArgs) -> Result<()> {
         println!("{}", serde_json::to_string(&report)?);
     } else {
         println!(
-            "{} over {} episodes: survived {}/{}  physiological {:.2}  social {:.2} (reward {:.1})  wasted {:.2}%  reward {:.2}  steps {:.1}",
-            policy.label(),
+            "{} ({what}) over {} episodes: survived {}/{}  physiological {:.2}  social {:.2} (reward {:.1})  wasted {:.2}%  reward {:.2}  steps {:.1}",
+            policy.name(),
             episodes.len(),
             survived,
             episodes.len(),

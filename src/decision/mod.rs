@@ -18,27 +18,8 @@ pub use persist::{InvalidState, SavedState, StateFileError};
 use crate::env::social_wellbeing;
 use crate::model::{Action, Derived, Model, Observation, Process, State};
 use crate::msg;
-use crate::policy::onnx::{OnnxPolicy, PolicyError};
-use crate::policy::{Heuristic, Policy, greedy};
+use crate::policy::{Heuristic, Policy, Situation};
 use std::time::{Duration, Instant};
-
-/// A policy that gives one value per action (an ONNX file, or a test
-/// double).
-pub trait ValuePolicy: Send {
-    /// A short identifier for logs and messages.
-    fn id(&self) -> &str;
-    fn values(&self, obs: &Observation) -> Result<[f32; Action::COUNT], PolicyError>;
-}
-
-impl ValuePolicy for OnnxPolicy {
-    fn id(&self) -> &str {
-        OnnxPolicy::id(self)
-    }
-
-    fn values(&self, obs: &Observation) -> Result<[f32; Action::COUNT], PolicyError> {
-        self.action_values(obs)
-    }
-}
 
 /// The `ActionCommand` constant of an action.
 pub fn action_code(a: Action) -> u8 {
@@ -50,7 +31,8 @@ pub fn action_of_code(code: u8) -> Option<Action> {
     msg::ActionCommand::index(code).and_then(Action::from_index)
 }
 
-/// The id under which the heuristic fallback decides.
+/// The name under which the heuristic fallback decides (its
+/// [`Policy::name`]).
 pub const HEURISTIC_ID: &str = "heuristic";
 
 /// Counters since the loop started (or since the restored state).
@@ -66,7 +48,7 @@ pub struct Counters {
 }
 
 struct Shadow {
-    policy: Box<dyn ValuePolicy>,
+    policy: Box<dyn Policy>,
     agreed: u64,
     compared: u64,
 }
@@ -89,7 +71,7 @@ pub struct DecisionLoop {
     state: State,
     derived: Derived,
     pub inputs: Inputs,
-    policy: Box<dyn ValuePolicy>,
+    policy: Box<dyn Policy>,
     shadow: Option<Shadow>,
     heuristic: Heuristic,
     /// Longest an inference may take before the heuristic decides instead;
@@ -115,7 +97,7 @@ impl DecisionLoop {
     /// Starts from the model's ideal state.
     pub fn new(
         model: Model,
-        policy: Box<dyn ValuePolicy>,
+        policy: Box<dyn Policy>,
         inputs: InputConfig,
         deadline: Option<Duration>,
     ) -> Self {
@@ -154,22 +136,22 @@ impl DecisionLoop {
     }
 
     pub fn policy_id(&self) -> &str {
-        self.policy.id()
+        self.policy.name()
     }
 
     pub fn shadow_id(&self) -> Option<&str> {
-        self.shadow.as_ref().map(|s| s.policy.id())
+        self.shadow.as_ref().map(|s| s.policy.name())
     }
 
     /// Swaps the active policy (between ticks, by construction); returns
     /// the old one.
-    pub fn set_policy(&mut self, policy: Box<dyn ValuePolicy>) -> Box<dyn ValuePolicy> {
+    pub fn set_policy(&mut self, policy: Box<dyn Policy>) -> Box<dyn Policy> {
         std::mem::replace(&mut self.policy, policy)
     }
 
     /// Starts (or stops, with `None`) a shadow policy: it sees every state
     /// the active one sees, and never acts.
-    pub fn set_shadow(&mut self, policy: Option<Box<dyn ValuePolicy>>) {
+    pub fn set_shadow(&mut self, policy: Option<Box<dyn Policy>>) {
         self.shadow = policy.map(|policy| Shadow {
             policy,
             agreed: 0,
@@ -230,10 +212,10 @@ impl DecisionLoop {
         let shadow_action = self.shadow.as_mut().map(|s| {
             let a = s
                 .policy
-                .values(&obs)
+                .decide(Situation::observed(&obs))
                 .ok()
-                .filter(|v| v.iter().all(|x| x.is_finite()))
-                .map(|v| Action::ALL[greedy(&v)]);
+                .filter(|d| d.is_finite())
+                .map(|d| d.action);
             // Compared with the active policy's choices only: on a fallback
             // tick the heuristic chose. A failed shadow disagrees.
             if !fallback {
@@ -250,7 +232,7 @@ impl DecisionLoop {
         let policy_id = if fallback {
             HEURISTIC_ID.to_string()
         } else {
-            self.policy.id().to_string()
+            self.policy.name().to_string()
         };
         let header = msg::Header::at(now_ns, "");
         let serves = |e: &QueuedEvent| {
@@ -303,7 +285,7 @@ impl DecisionLoop {
             shadow_policy_id: self
                 .shadow
                 .as_ref()
-                .map(|s| s.policy.id().to_string())
+                .map(|s| s.policy.name().to_string())
                 .unwrap_or_default(),
             shadow_action: shadow_action
                 .flatten()
@@ -336,29 +318,30 @@ impl DecisionLoop {
         obs: &Observation,
     ) -> (Action, Option<[f32; Action::COUNT]>, Option<String>) {
         if let Some(why) = self.forced_fallback.take() {
-            return (self.heuristic.act(obs), None, Some(why));
+            return (self.heuristic.choose(obs), None, Some(why));
         }
         let started = Instant::now();
-        let result = self.policy.values(obs);
+        let result = self.policy.decide(Situation::observed(obs));
         let elapsed = started.elapsed();
         let fault = match &result {
             Err(e) => Some(e.to_string()),
-            Ok(v) if !v.iter().all(|x| x.is_finite()) => Some(format!(
-                "policy {} gave non-finite values {v:?}",
-                self.policy.id()
+            Ok(d) if !d.is_finite() => Some(format!(
+                "policy {} gave non-finite values {:?}",
+                self.policy.name(),
+                d.values.unwrap_or_default()
             )),
             Ok(_) => self.deadline.filter(|d| elapsed > *d).map(|d| {
                 format!(
                     "policy {} took {} us, over the {} us deadline",
-                    self.policy.id(),
+                    self.policy.name(),
                     elapsed.as_micros(),
                     d.as_micros()
                 )
             }),
         };
         match (result, fault) {
-            (Ok(v), None) => (Action::ALL[greedy(&v)], Some(v), None),
-            (_, fault) => (self.heuristic.act(obs), None, fault),
+            (Ok(d), None) => (d.action, d.values, None),
+            (_, fault) => (self.heuristic.choose(obs), None, fault),
         }
     }
 

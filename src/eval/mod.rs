@@ -5,13 +5,14 @@ pub mod select;
 pub mod sense;
 
 use crate::env::{End, Env, EpisodeSummary, MeanSummary};
-use crate::policy::Agent;
+use crate::model::Action;
+use crate::policy::{Policy, Situation};
 
 /// Runs `episodes` episodes; episode `i` is reset with seed `seed + i`, so
 /// any one of them can be rerun alone.
-pub fn run_episodes<A: Agent + ?Sized>(
+pub fn run_episodes<P: Policy + ?Sized>(
     env: &mut Env,
-    agent: &mut A,
+    policy: &mut P,
     episodes: u32,
     seed: u64,
     mut on_episode: impl FnMut(u32, &EpisodeSummary),
@@ -20,7 +21,18 @@ pub fn run_episodes<A: Agent + ?Sized>(
     for i in 0..episodes {
         env.reset(Some(seed.wrapping_add(u64::from(i))));
         let summary = loop {
-            let action = agent.choose(env);
+            let observation = env.observation();
+            let situation = Situation {
+                observation: &observation,
+                env: Some(env),
+            };
+            // As on the robot without its fallback: a policy that cannot
+            // decide waits.
+            let action = policy
+                .decide(situation)
+                .ok()
+                .filter(|d| d.is_finite())
+                .map_or(Action::Wait, |d| d.action);
             let step = env
                 .step(action)
                 .expect("the episode was reset and has not ended");

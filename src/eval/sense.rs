@@ -159,7 +159,7 @@ mod tests {
         let h = judge(&mut Heuristic::new(&model), &model, 2000);
         assert_eq!(h.wasted_percent, 0.0);
         assert_eq!(h.unexpected(), 0, "{:?}", h.probes);
-        let s = judge(&mut Always(Action::Sleep), &model, 2000);
+        let s = judge(&mut Always::new(Action::Sleep), &model, 2000);
         // Sleep is wasted in the light: about half the spread states.
         assert!(
             (40.0..60.0).contains(&s.wasted_percent),

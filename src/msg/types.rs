@@ -1,7 +1,7 @@
 //! The ROS 2 messages the node speaks, field for field as their `.msg`
 //! definitions (ours in `msg/msg/`, the standard ones as Humble and Jazzy
 //! define them). serde's field order is the CDR order, so these structs are
-//! the wire format; `tests/msg_drift.rs` fails when one drifts from its
+//! the wire format; `tests/it/msg_drift.rs` fails when one drifts from its
 //! `.msg` file.
 
 use serde::{Deserialize, Serialize};

@@ -1,6 +1,6 @@
 //! Baseline policies: random, the homeostatic heuristic, and a constant one.
 
-use super::Policy;
+use super::{Decision, Policy, PolicyError, Situation};
 use crate::model::{Action, AgendaKind, Model, Need, Observation, Process};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -21,26 +21,40 @@ impl RandomPolicy {
 }
 
 impl Policy for RandomPolicy {
-    fn act(&mut self, _obs: &Observation) -> Action {
-        Action::ALL[self.rng.random_range(0..Action::COUNT)]
+    fn name(&self) -> &str {
+        "random"
     }
 
-    fn describe(&self) -> String {
-        "random".into()
+    fn decide(&mut self, _: Situation<'_>) -> Result<Decision, PolicyError> {
+        Ok(Decision::action(
+            Action::ALL[self.rng.random_range(0..Action::COUNT)],
+        ))
     }
 }
 
 /// Always the same action.
-#[derive(Clone, Copy, Debug)]
-pub struct Always(pub Action);
+#[derive(Clone, Debug)]
+pub struct Always {
+    action: Action,
+    name: String,
+}
+
+impl Always {
+    pub fn new(action: Action) -> Self {
+        Always {
+            action,
+            name: format!("always:{action}"),
+        }
+    }
+}
 
 impl Policy for Always {
-    fn act(&mut self, _obs: &Observation) -> Action {
-        self.0
+    fn name(&self) -> &str {
+        &self.name
     }
 
-    fn describe(&self) -> String {
-        format!("always:{}", self.0)
+    fn decide(&mut self, _: Situation<'_>) -> Result<Decision, PolicyError> {
+        Ok(Decision::action(self.action))
     }
 }
 
@@ -89,7 +103,18 @@ impl Heuristic {
 }
 
 impl Policy for Heuristic {
-    fn act(&mut self, obs: &Observation) -> Action {
+    fn name(&self) -> &str {
+        "heuristic"
+    }
+
+    fn decide(&mut self, situation: Situation<'_>) -> Result<Decision, PolicyError> {
+        Ok(Decision::action(self.choose(situation.observation)))
+    }
+}
+
+impl Heuristic {
+    /// The rule itself; it never fails.
+    pub fn choose(&self, obs: &Observation) -> Action {
         let lighted = obs[7] > 0.5;
         let user = obs[8] > 0.5;
         if user {
@@ -113,9 +138,5 @@ impl Policy for Heuristic {
             }
         }
         Action::Wait
-    }
-
-    fn describe(&self) -> String {
-        "heuristic".into()
     }
 }

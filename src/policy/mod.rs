@@ -9,6 +9,7 @@ pub mod planner;
 pub mod re_export;
 
 pub use baselines::{Always, Heuristic, RandomPolicy};
+pub use onnx::PolicyError;
 pub use planner::{Planner, PlannerConfig};
 
 use crate::env::Env;
@@ -26,39 +27,80 @@ pub fn greedy(values: &[f32]) -> usize {
     best
 }
 
-/// Chooses an action from the 11-variable observation, as a policy file does.
-pub trait Policy {
-    fn act(&mut self, obs: &Observation) -> Action;
-    /// A short description for logs and reports.
-    fn describe(&self) -> String;
+/// What a policy decides from: the 11-variable observation, and in the
+/// simulator the whole environment (only the [`Planner`] reads it; on the
+/// robot there is none).
+#[derive(Clone, Copy)]
+pub struct Situation<'a> {
+    pub observation: &'a Observation,
+    pub env: Option<&'a Env>,
+}
+
+impl<'a> Situation<'a> {
+    /// What the robot has: the observation alone.
+    pub fn observed(observation: &'a Observation) -> Self {
+        Situation {
+            observation,
+            env: None,
+        }
+    }
+}
+
+/// A policy's choice, and the action values it is the greedy choice of
+/// where the policy has values (an ONNX file).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Decision {
+    pub action: Action,
+    pub values: Option<[f32; Action::COUNT]>,
+}
+
+impl Decision {
+    pub fn action(action: Action) -> Self {
+        Decision {
+            action,
+            values: None,
+        }
+    }
+
+    /// Whether it can be trusted: values, if any, all finite.
+    pub fn is_finite(&self) -> bool {
+        self.values.is_none_or(|v| v.iter().all(|x| x.is_finite()))
+    }
+}
+
+/// Whatever chooses Mini's action: a baseline, the planner, an ONNX policy
+/// file or a test double. The simulator, the evaluation, the decision loop
+/// (node and replay) and the trainer's probes all take this one trait.
+pub trait Policy: Send {
+    /// The policy's one name, in reports, logs and messages (`policy_id`): a
+    /// built-in is named as `--baseline` spells it (`heuristic`, `random`,
+    /// `always:<action>`, `planner`); a policy file by its id, the first 12
+    /// hex digits of the file's SHA-256.
+    fn name(&self) -> &str;
+
+    /// The next action. An error means this policy could not decide (a
+    /// failed inference, or the planner without a simulator); the caller
+    /// chooses what happens instead.
+    fn decide(&mut self, situation: Situation<'_>) -> Result<Decision, PolicyError>;
+
+    /// The action for an observation where no fallback is wanted (the
+    /// simulator, probes): a policy that cannot decide, or whose values are
+    /// not finite, waits, the action that needs nothing and harms least.
+    fn act(&mut self, observation: &Observation) -> Action {
+        self.decide(Situation::observed(observation))
+            .ok()
+            .filter(Decision::is_finite)
+            .map_or(Action::Wait, |d| d.action)
+    }
 }
 
 impl<P: Policy + ?Sized> Policy for Box<P> {
-    fn act(&mut self, obs: &Observation) -> Action {
-        (**self).act(obs)
+    fn name(&self) -> &str {
+        (**self).name()
     }
 
-    fn describe(&self) -> String {
-        (**self).describe()
-    }
-}
-
-/// What acts in a simulated episode: any [`Policy`], through the
-/// observation, or the [`Planner`], which reads the whole environment. Only
-/// policies can run on the robot.
-pub trait Agent {
-    fn choose(&mut self, env: &Env) -> Action;
-    /// A short description for logs and reports.
-    fn label(&self) -> String;
-}
-
-impl<P: Policy + ?Sized> Agent for P {
-    fn choose(&mut self, env: &Env) -> Action {
-        self.act(&env.observation())
-    }
-
-    fn label(&self) -> String {
-        self.describe()
+    fn decide(&mut self, situation: Situation<'_>) -> Result<Decision, PolicyError> {
+        (**self).decide(situation)
     }
 }
 
@@ -97,10 +139,10 @@ impl FromStr for Baseline {
 }
 
 impl Baseline {
-    /// Builds the agent; `seed` drives the random policy and the planner's
+    /// Builds the policy; `seed` drives the random policy and the planner's
     /// sampled futures. The planner gets the embedded `config/planner.yaml`;
     /// [`Planner::new`] takes another configuration.
-    pub fn build(self, model: &Model, seed: u64) -> Box<dyn Agent + Send> {
+    pub fn build(self, model: &Model, seed: u64) -> Box<dyn Policy> {
         match self.policy(model, seed) {
             Some(p) => Box::new(p),
             None => Box::new(Planner::new(PlannerConfig::default(), seed)),
@@ -109,11 +151,11 @@ impl Baseline {
 
     /// The observation policy; `None` for the planner, which needs the
     /// simulator.
-    pub fn policy(self, model: &Model, seed: u64) -> Option<Box<dyn Policy + Send>> {
+    pub fn policy(self, model: &Model, seed: u64) -> Option<Box<dyn Policy>> {
         Some(match self {
             Baseline::Random => Box::new(RandomPolicy::new(seed)),
             Baseline::Heuristic => Box::new(Heuristic::new(model)),
-            Baseline::Always(a) => Box::new(Always(a)),
+            Baseline::Always(a) => Box::new(Always::new(a)),
             Baseline::Planner => return None,
         })
     }

@@ -1,8 +1,8 @@
 //! The policy runtime: ONNX policy files run with tract, validated against
 //! contract `state11-action10/v1` before anything uses them.
 
-use super::Policy;
 use super::export::{CONTRACT, INPUT, OUTPUT};
+use super::{Decision, Policy, Situation};
 use crate::model::{Action, Model, OBS_SIZE, Observation};
 use anyhow::Context;
 use prost::Message;
@@ -224,7 +224,7 @@ impl OnnxPolicy {
             g.value_info.clear();
         }
         // tract panics on some malformed graphs (a missing node input, found
-        // by tests/fuzz.rs) where it would better refuse them: a file is
+        // by tests/it/fuzz.rs) where it would better refuse them: a file is
         // refused all the same, and the node keeps its policy.
         let built = std::panic::catch_unwind(|| single_state_plan(&proto).and_then(|p| p.spawn()));
         let plan = match built {
@@ -265,6 +265,13 @@ impl OnnxPolicy {
     /// First 12 hex digits of the file's SHA-256: names the policy in logs.
     pub fn id(&self) -> &str {
         &self.id
+    }
+
+    /// The algorithm that trained it, from the file's metadata.
+    pub fn algorithm(&self) -> Option<&str> {
+        self.metadata
+            .get("mini_decision.algorithm")
+            .map(String::as_str)
     }
 
     pub fn origin(&self) -> &str {
@@ -330,25 +337,24 @@ impl OnnxPolicy {
 }
 
 impl Policy for OnnxPolicy {
-    /// The greedy action. A failed inference or non-finite values (which
-    /// validation makes unlikely) count as a fault and choose `wait`, the
-    /// action that needs nothing and harms least.
-    fn act(&mut self, obs: &Observation) -> Action {
-        match self.action_values(obs) {
-            Ok(v) if v.iter().all(|x| x.is_finite()) => Action::ALL[super::greedy(&v)],
-            _ => {
-                self.faults += 1;
-                Action::Wait
-            }
-        }
+    fn name(&self) -> &str {
+        &self.id
     }
 
-    fn describe(&self) -> String {
-        let algo = self
-            .metadata
-            .get("mini_decision.algorithm")
-            .map_or("onnx", String::as_str);
-        format!("{algo} policy {} ({})", self.id, self.origin)
+    /// The greedy action of the file's values. Non-finite values (which
+    /// validation makes unlikely) are returned as they are, for the caller
+    /// to refuse; they and failed inferences count as faults.
+    fn decide(&mut self, situation: Situation<'_>) -> Result<Decision, PolicyError> {
+        let values = self.action_values(situation.observation);
+        match values {
+            Ok(v) if v.iter().all(|x| x.is_finite()) => {}
+            _ => self.faults += 1,
+        }
+        let v = values?;
+        Ok(Decision {
+            action: Action::ALL[super::greedy(&v)],
+            values: Some(v),
+        })
     }
 }
 

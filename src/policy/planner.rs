@@ -4,7 +4,7 @@
 //! It reads the whole simulated environment, not the observation, so it is
 //! an upper bound for the learned policies and cannot run on the robot.
 
-use super::{Agent, Baseline, Policy};
+use super::{Baseline, Decision, Policy, PolicyError, Situation};
 use crate::config::{Checks, ConfigError, parse_validated, read_file};
 use crate::env::Env;
 use crate::model::{Action, Model, Need, Process, State};
@@ -159,7 +159,7 @@ impl Planner {
         &self.config
     }
 
-    fn rollout_policy(&self, model: &Model, seed: u64) -> Box<dyn Policy + Send> {
+    fn rollout_policy(&self, model: &Model, seed: u64) -> Box<dyn Policy> {
         self.rollout
             .policy(model, seed)
             .expect("validated: the rollout policy is not the planner")
@@ -283,7 +283,22 @@ fn candidates(
     groups
 }
 
-impl Agent for Planner {
+impl Policy for Planner {
+    fn name(&self) -> &str {
+        "planner"
+    }
+
+    /// Needs the simulator: on the robot there is no world to plan in.
+    fn decide(&mut self, situation: Situation<'_>) -> Result<Decision, PolicyError> {
+        let env = situation.env.ok_or_else(|| PolicyError {
+            origin: "planner".into(),
+            problem: "plans on the simulator's state, and there is none here".into(),
+        })?;
+        Ok(Decision::action(self.choose(env)))
+    }
+}
+
+impl Planner {
     fn choose(&mut self, env: &Env) -> Action {
         let k = self.config.rollouts as usize;
         // Drawn before the parallel part and shared by every candidate
@@ -331,12 +346,15 @@ impl Agent for Planner {
         }
         best.0
     }
+}
 
-    fn label(&self) -> String {
-        let c = &self.config;
-        format!(
-            "planner ({} rollouts x {} steps, held x {}, then {})",
-            c.rollouts, c.horizon, c.hold_horizon, c.rollout_policy
+/// The budget, as reports show it beside the planner's name.
+impl std::fmt::Display for PlannerConfig {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} rollouts x {} steps, held x {}, then {}",
+            self.rollouts, self.horizon, self.hold_horizon, self.rollout_policy
         )
     }
 }

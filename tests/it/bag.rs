@@ -2,9 +2,10 @@
 
 use mini_decision::bag::replay::{ReplayOptions, replay};
 use mini_decision::bag::{BagWriter, InputTopics, read_inputs, synth};
-use mini_decision::decision::{InputConfig, ValuePolicy};
+use mini_decision::decision::InputConfig;
 use mini_decision::model::{Model, ModelConfig};
 use mini_decision::msg::Topics;
+use mini_decision::policy::Policy;
 use mini_decision::policy::onnx::OnnxPolicy;
 use mini_decision::world::SimConfig;
 use std::path::{Path, PathBuf};
@@ -21,7 +22,7 @@ fn topics() -> InputTopics {
     InputTopics::from(&Topics::default())
 }
 
-fn policy() -> Box<dyn ValuePolicy> {
+fn policy() -> Box<dyn Policy> {
     Box::new(OnnxPolicy::shipped().unwrap())
 }
 
@@ -178,7 +179,7 @@ fn bad_files_are_refused_with_their_name_and_problem() {
 }
 
 /// The shipped policy's decisions on the fixture session. Regenerate with
-/// `MINI_BLESS=1 cargo test --test bag golden` after an intended change.
+/// `MINI_BLESS=1 cargo test --release --test it bag::golden` after an intended change.
 #[test]
 fn golden_decisions_of_the_shipped_policy_on_the_fixture() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");

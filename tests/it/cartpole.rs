@@ -5,7 +5,7 @@
 //! (test/discrete/test_rainbow.py and test_discrete_sac.py: the mean return
 //! of 100 test episodes). What each test checks, why, and the results
 //! measured: docs/cartpole.md. Ignored by default:
-//! `cargo test --test cartpole -- --ignored --nocapture`.
+//! `cargo test --release --test it cartpole:: -- --ignored --nocapture`.
 
 use mini_decision::learn::algo::Algo;
 use mini_decision::learn::cartpole::CartPole;

@@ -73,11 +73,9 @@ fn json_output_has_the_documented_keys() {
     assert_eq!(v["seed"], 4);
     assert_eq!(v["max_steps"], 200);
     assert_eq!(v["init"], "random");
-    assert!(
-        v["policy"].as_str().unwrap().contains("rainbow"),
-        "{}",
-        v["policy"]
-    );
+    // A policy file is named by its id.
+    let shipped = mini_decision::policy::onnx::OnnxPolicy::shipped().unwrap();
+    assert_eq!(v["policy"], shipped.id());
     let model = mini_decision::model::Model::default();
     assert_eq!(v["model_config_sha256"], model.config_sha256());
     let sim = mini_decision::world::SimConfig::default();
@@ -137,8 +135,12 @@ fn human_output_has_a_line_per_episode_and_a_summary() {
     let lines: Vec<_> = out.lines().collect();
     assert_eq!(lines.len(), 5, "{out}");
     assert!(lines[..4].iter().all(|l| l.starts_with("episode")));
+    let shipped = mini_decision::policy::onnx::OnnxPolicy::shipped().unwrap();
     assert!(
-        lines[4].starts_with("rainbow policy "),
+        lines[4].starts_with(&format!(
+            "{} (rainbow from embedded models/rainbow.onnx) over 4 episodes",
+            shipped.id()
+        )),
         "the shipped policy is the default: {}",
         lines[4]
     );

@@ -731,7 +731,13 @@ fn hyper_gives_one_algorithm_its_own_hyperparameters_and_the_sweep_keeps_them() 
     assert!(out.join("hyper/dqn.yaml").exists());
     assert!(!out.join("hyper/ddqn.yaml").exists());
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
-    let kept = format!("--hyper dqn={}", out.join("hyper/dqn.yaml").display());
+    let kept = format!(
+        "--hyper {}",
+        mini_decision::compare::shell::word(&format!(
+            "dqn={}",
+            out.join("hyper/dqn.yaml").display()
+        ))
+    );
     assert!(table.contains(&kept), "{table}");
 
     // The same directory without --hyper is another sweep.

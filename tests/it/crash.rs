@@ -2,7 +2,7 @@
 //! file parses (the old state or the new one), every recording reads back
 //! up to its last flush (the newest may hold nothing yet), and a restart
 //! resumes from the saved state. `cargo test` kills 5 times;
-//! `MINI_DECISION_KILLS=100 cargo test --test crash -- --nocapture` 100.
+//! `MINI_DECISION_KILLS=100 cargo test --release --test it crash:: -- --nocapture` 100.
 
 use mini_decision::bag::{InputTopics, read_inputs};
 use mini_decision::decision::SavedState;
@@ -53,6 +53,7 @@ fn check_recording(dir: &Path, kill: usize, flushed: bool) -> bool {
 }
 
 #[test]
+#[ignore = "slow: kills the node five times mid-run (CI runs it)"]
 fn kill_9_while_recording_and_saving_loses_at_most_the_last_second() {
     let kills: usize = std::env::var("MINI_DECISION_KILLS")
         .ok()

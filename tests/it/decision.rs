@@ -2,10 +2,10 @@
 //! commands, shadow policies and the saved state.
 
 use mini_decision::decision::*;
-use mini_decision::model::{Action, Model, ModelConfig, Observation};
+use mini_decision::model::{Action, Model, ModelConfig};
 use mini_decision::msg;
-use mini_decision::policy::onnx::{OnnxPolicy, PolicyError};
-use mini_decision::policy::{Heuristic, Policy};
+use mini_decision::policy::onnx::OnnxPolicy;
+use mini_decision::policy::{Decision, Heuristic, Policy, PolicyError, Situation, greedy};
 use std::time::Duration;
 
 const S: i64 = 1_000_000_000;
@@ -31,20 +31,24 @@ fn prefers(a: Action) -> Box<Fixed> {
     })
 }
 
-impl ValuePolicy for Fixed {
-    fn id(&self) -> &str {
+impl Policy for Fixed {
+    fn name(&self) -> &str {
         &self.id
     }
-    fn values(&self, _: &Observation) -> Result<[f32; Action::COUNT], PolicyError> {
+    fn decide(&mut self, _: Situation<'_>) -> Result<Decision, PolicyError> {
         std::thread::sleep(self.delay);
-        self.answer.clone().map_err(|problem| PolicyError {
+        let values = self.answer.clone().map_err(|problem| PolicyError {
             origin: self.id.clone(),
             problem,
+        })?;
+        Ok(Decision {
+            action: Action::ALL[greedy(&values)],
+            values: Some(values),
         })
     }
 }
 
-fn looped(policy: Box<dyn ValuePolicy>) -> DecisionLoop {
+fn looped(policy: Box<dyn Policy>) -> DecisionLoop {
     DecisionLoop::new(model(), policy, InputConfig::default(), None)
 }
 
@@ -106,7 +110,7 @@ fn the_first_tick_commands_and_later_ones_only_on_change() {
 fn a_nan_an_error_or_an_overrun_falls_back_to_the_heuristic() {
     let m = model();
     let mut heuristic = Heuristic::new(&m);
-    let cases: Vec<(Box<dyn ValuePolicy>, Option<Duration>, &str)> = vec![
+    let cases: Vec<(Box<dyn Policy>, Option<Duration>, &str)> = vec![
         (
             Box::new(Fixed {
                 id: "nan".into(),
@@ -446,7 +450,7 @@ fn a_shadow_policy_is_compared_and_never_acts() {
 
 #[test]
 fn the_same_messages_give_the_same_decisions() {
-    let policy = || Box::new(OnnxPolicy::shipped().unwrap()) as Box<dyn ValuePolicy>;
+    let policy = || Box::new(OnnxPolicy::shipped().unwrap()) as Box<dyn Policy>;
     let run = || {
         let mut l = looped(policy());
         let mut outs = Vec::new();

@@ -198,7 +198,7 @@ fn heuristic_survives_where_random_and_wait_die() {
     let mut r = RandomPolicy::new(5);
     let random = run_episodes(&mut e, &mut r, 10, 100, |_, _| {});
     assert!(random.iter().all(|s| s.end != End::Survived));
-    let mut w = Always(Action::Wait);
+    let mut w = Always::new(Action::Wait);
     let wait = run_episodes(&mut e, &mut w, 3, 100, |_, _| {});
     assert!(wait.iter().all(|s| s.end != End::Survived));
 }

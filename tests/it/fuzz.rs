@@ -4,7 +4,7 @@
 //! deleted and cut, and must answer with a value or an error, never a panic
 //! or an abort. A seeded ChaCha stream picks the mutations, so a failure is
 //! reproduced by its case number. `cargo test` runs a short budget;
-//! `MINI_DECISION_FUZZ_SCALE=K cargo test --test fuzz` K times as many.
+//! `MINI_DECISION_FUZZ_SCALE=K cargo test --release --test it fuzz::` K times as many.
 //! The same seeds start the coverage-guided fuzzers (`fuzz/`): with
 //! `MINI_DECISION_FUZZ_CORPUS=DIR` these tests also write them, per target,
 //! under `DIR/<target>/` (`fuzz/run.sh` does).

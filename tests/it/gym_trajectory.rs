@@ -4,7 +4,7 @@
 //! observations, rewards, episode ends and metric parts.
 //!
 //! Regenerate the fixture with
-//! `MINI_BLESS=1 cargo test --test gym_trajectory` after an intended change
+//! `MINI_BLESS=1 cargo test --release --test it gym_trajectory::` after an intended change
 //! of the model, the world or the configuration.
 
 use mini_decision::env::{Env, EnvOptions, Step};
@@ -112,7 +112,7 @@ fn trajectory() -> (String, [usize; 3]) {
     let mut actions = ChaCha8Rng::seed_from_u64(2024);
     let mut ends = [0; 3]; // terminated, truncated, ideal starts
     let mut text = format!(
-        "{{\"about\": \"Written by tests/gym_trajectory.rs (MINI_BLESS=1 cargo test --test gym_trajectory); replayed by test_trajectory.py\",\n\"envs\": {},\n\"episodes\": [\n",
+        "{{\"about\": \"Written by tests/it/gym_trajectory.rs (MINI_BLESS=1 cargo test --release --test it gym_trajectory::); replayed by test_trajectory.py\",\n\"envs\": {},\n\"episodes\": [\n",
         json!(ENVS.map(|m| json!({ "max_steps": m })))
     );
     for (k, ep) in EPISODES.iter().enumerate() {

@@ -41,7 +41,11 @@ fn read_all(path: &Path, out: &mut String) {
             read_all(&entry.unwrap().path(), out);
         }
     } else if path.extension().is_some_and(|e| e == "rs") {
-        out.push_str(&std::fs::read_to_string(path).unwrap());
+        let text = std::fs::read_to_string(path).unwrap();
+        // A file's unit tests (its trailing `#[cfg(test)]` module) may use
+        // what the code may not: they are not part of the layering.
+        let code = text.split("\n#[cfg(test)]\nmod tests").next().unwrap_or("");
+        out.push_str(code);
     }
 }
 

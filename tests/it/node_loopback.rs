@@ -40,7 +40,7 @@ fn config(dir: &Path) -> NodeConfig {
     NodeConfig {
         tick_period_s: 0.1,
         // A loaded test machine can deschedule a tick for milliseconds; the
-        // deadline's own behaviour is tested in tests/decision.rs, and these
+        // deadline's own behaviour is tested in tests/it/decision.rs, and these
         // tests must not depend on the scheduler.
         inference_deadline_ms: 1000.0,
         state_file: dir.join("state.json").display().to_string(),

@@ -375,7 +375,7 @@ fn a_missing_file_names_the_path() {
     );
 }
 
-/// A byte-flipped ddqn.onnx (tests/fuzz.rs, onnx case 5998) on which
+/// A byte-flipped ddqn.onnx (tests/it/fuzz.rs, onnx case 5998) on which
 /// tract-onnx 0.23 panics ("no entry found for key"): refused like any
 /// other bad file, so a swap to it leaves the node's policy in place.
 #[test]

@@ -5,7 +5,7 @@ use mini_decision::env::{End, Env, EnvOptions, EpisodeSummary};
 use mini_decision::eval::run_episodes;
 use mini_decision::model::Model;
 use mini_decision::policy::planner::DEFAULT_PLANNER_YAML;
-use mini_decision::policy::{Baseline, Heuristic, Planner, PlannerConfig};
+use mini_decision::policy::{Baseline, Heuristic, Planner, PlannerConfig, Policy};
 use mini_decision::world::sim::Init;
 use std::process::Command;
 
@@ -67,10 +67,11 @@ fn same_seed_same_episode_whatever_the_thread_count() {
 fn the_baseline_is_named_planner() {
     assert_eq!("planner".parse::<Baseline>().unwrap(), Baseline::Planner);
     assert!(Baseline::Planner.policy(&Model::default(), 0).is_none());
-    let agent = Baseline::Planner.build(&Model::default(), 0);
+    let planner = Baseline::Planner.build(&Model::default(), 0);
+    assert_eq!(planner.name(), "planner");
     assert_eq!(
-        agent.label(),
-        "planner (4 rollouts x 30 steps, held x 450, then heuristic)"
+        PlannerConfig::default().to_string(),
+        "4 rollouts x 30 steps, held x 450, then heuristic"
     );
 }
 

@@ -5,7 +5,7 @@
 use mini_decision::env::{Env, EnvOptions, MeanSummary};
 use mini_decision::eval::run_episodes;
 use mini_decision::model::{Action, Model, ModelConfig, Observation, Process, RewardKind};
-use mini_decision::policy::{Heuristic, Policy};
+use mini_decision::policy::{Decision, Heuristic, Policy, PolicyError, Situation};
 use mini_decision::world::SimConfig;
 use std::sync::Arc;
 
@@ -17,18 +17,21 @@ use std::sync::Arc;
 struct Banker(Heuristic);
 
 impl Policy for Banker {
-    fn act(&mut self, obs: &Observation) -> Action {
-        let energy = Process::Energy.index();
-        let dominant = (0..7).all(|i| obs[i] <= obs[energy]);
-        if obs[7] < 0.5 && dominant && obs[energy] > 0.0 {
-            Action::Sleep
-        } else {
-            self.0.act(obs)
-        }
+    fn name(&self) -> &str {
+        "banker"
     }
 
-    fn describe(&self) -> String {
-        "banker".into()
+    fn decide(&mut self, situation: Situation<'_>) -> Result<Decision, PolicyError> {
+        let obs: &Observation = situation.observation;
+        let energy = Process::Energy.index();
+        let dominant = (0..7).all(|i| obs[i] <= obs[energy]);
+        Ok(Decision::action(
+            if obs[7] < 0.5 && dominant && obs[energy] > 0.0 {
+                Action::Sleep
+            } else {
+                self.0.choose(obs)
+            },
+        ))
     }
 }
 

@@ -22,6 +22,7 @@ fn rss_kb(pid: u32) -> Option<u64> {
 }
 
 #[test]
+#[ignore = "slow: 10 simulated minutes of the node, recorded and replayed (CI runs it)"]
 fn a_long_run_keeps_memory_flat_and_every_recording_replays() {
     let hours: f64 = std::env::var("MINI_DECISION_SOAK_HOURS")
         .ok()
@@ -175,6 +176,7 @@ fn a_long_run_keeps_memory_flat_and_every_recording_replays() {
 /// on the tick, this run skipped hundreds of them), and once the disk comes
 /// back the last tick's state is written before the node exits.
 #[test]
+#[ignore = "slow: the node against a stalled disk for seconds (CI runs it)"]
 fn a_stalled_state_file_write_does_not_hold_up_the_ticks() {
     let dir = std::env::temp_dir().join(format!("mini-stall-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);

@@ -16,9 +16,10 @@ use super::state_file::{Saver, restore};
 use super::ticker::{SimTicker, Ticker};
 use crate::bag::recorder::{Recorder, RecorderConfig};
 use crate::clock::wall_ns;
-use crate::decision::{DecisionLoop, Input, ValuePolicy};
+use crate::decision::{DecisionLoop, Input};
 use crate::model::{Model, ModelConfig};
 use crate::msg;
+use crate::policy::Policy;
 use anyhow::Result;
 use futures::StreamExt;
 use ros2_client::NodeName;
@@ -175,7 +176,7 @@ pub async fn run(
     let replies = Replies::new(context.domain_participant(), &node, mapping);
 
     let mut lp = DecisionLoop::new(model, Box::new(policy), cfg.inputs(), Some(cfg.deadline()));
-    lp.set_shadow(shadow.map(|s| Box::new(s) as Box<dyn ValuePolicy>));
+    lp.set_shadow(shadow.map(|s| Box::new(s) as Box<dyn Policy>));
     let state_path = cfg.state_path();
     restore(&mut lp, &state_path, &model_hash, &say);
     say(

@@ -3,7 +3,7 @@
 //! change applied between ticks, and the probation of a swapped policy.
 
 use super::running::Running;
-use crate::decision::ValuePolicy;
+use crate::policy::Policy;
 use crate::policy::onnx::OnnxPolicy;
 use crate::ros::param_services::{Change, load_policy};
 use crate::ros::params::NodeConfig;
@@ -66,7 +66,7 @@ pub(super) fn load_policies(cfg: &mut NodeConfig, when: &str) -> Result<Loaded> 
 
 /// A policy swapped in live, watched for its first ticks.
 pub(super) struct Probation {
-    previous: Box<dyn ValuePolicy>,
+    previous: Box<dyn Policy>,
     previous_path: String,
     ticks_left: u64,
     ticks: u64,
@@ -91,7 +91,7 @@ impl Running<'_> {
                 let (new_id, old) = (policy.id().to_string(), lp.set_policy(policy));
                 say(
                     LogLevel::Info,
-                    &format!("policy swapped: {} -> {new_id}", old.id()),
+                    &format!("policy swapped: {} -> {new_id}", old.name()),
                 );
                 self.policy.alarm = None;
                 let cfg = self.policy.shared.lock().expect("config lock").clone();
@@ -110,7 +110,7 @@ impl Running<'_> {
                 let id = p
                     .as_ref()
                     .map_or("none".to_string(), |p| p.id().to_string());
-                lp.set_shadow(p.map(|p| p as Box<dyn ValuePolicy>));
+                lp.set_shadow(p.map(|p| p as Box<dyn Policy>));
                 say(LogLevel::Info, &format!("shadow policy: {id}"));
                 crate::ros::memory::release_freed();
             }
@@ -158,7 +158,7 @@ impl Running<'_> {
         let why = format!(
             "policy {} rolled back to {} ({}): {} of its first {} ticks fell back to the \
              heuristic, more than policy_max_fallback_rate {}",
-            faulty.id(),
+            faulty.name(),
             self.lp.policy_id(),
             if p.previous_path.is_empty() {
                 "the embedded policy"

@@ -4,8 +4,8 @@
 
 use super::policies::load_policies;
 use super::running::Running;
-use crate::decision::ValuePolicy;
 use crate::msg;
+use crate::policy::Policy;
 use crate::ros::lifecycle::{self, Lifecycle};
 use crate::ros::services::{LifecycleRequest, LifecycleServices, Replies};
 use crate::ros::ticker::Ticker;
@@ -120,7 +120,7 @@ impl Running<'_> {
             Err(e) => (vec![format!("the embedded policy: {e:#}")], None),
         };
         self.lp
-            .set_shadow(shadow.map(|s| Box::new(s) as Box<dyn ValuePolicy>));
+            .set_shadow(shadow.map(|s| Box::new(s) as Box<dyn Policy>));
         self.policy.probation = None;
         self.policy.alarm = refused.first().cloned();
         for p in &refused {
