@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Coverage-guided fuzzing (libFuzzer, through cargo-fuzz, on the stable
 # toolchain: no sanitizer, so `-s none`) of every decoder of outside bytes,
-# from seeds that tests/fuzz.rs writes out of real samples (the fixture bag's
+# from seeds that tests/it/fuzz.rs writes out of real samples (the fixture bag's
 # messages, the shipped policies, the configs, a saved state, service
 # requests). Prints one line per target; a crash fails the run and leaves its
 # input under fuzz/artifacts/<target>/.
@@ -27,7 +27,7 @@ if [ ${#profile[@]} -gt 0 ]; then
   corpus=$(mktemp -d)
   trap 'rm -rf "$corpus"' EXIT
 fi
-MINI_DECISION_FUZZ_CORPUS="$corpus" cargo test --quiet --test fuzz --manifest-path "$root/Cargo.toml" >/dev/null
+MINI_DECISION_FUZZ_CORPUS="$corpus" cargo test --release --quiet --test it --manifest-path "$root/Cargo.toml" -- fuzz:: >/dev/null
 cd "$root/fuzz"
 start=$(date +%s)
 log=$(mktemp)

@@ -32,7 +32,7 @@ prioritized: { alpha: 0.5, beta: { start: 0.4, end: 1.0, steps: 200000 }, eps: 1
 # The paper explores by the noise alone (epsilon 0). With a categorical head
 # that noise barely moves the expected values once the return distributions
 # are sharp, and exploration stalls (measured on the corridor test of
-# tests/learn.rs: no goal reached in 4000 steps). As Tianshou's Rainbow does,
+# tests/it/learn.rs: no goal reached in 4000 steps). As Tianshou's Rainbow does,
 # an epsilon-greedy warm-up runs on top of the noise.
 epsilon: { start: 1.0, end: 0.01, steps: 20000 }
 learning_starts: 1000

@@ -1,5 +1,5 @@
 """The Python environment replays the trajectory that the Rust env wrote
-(tests/gym_trajectory.rs) and must agree exactly: observations, rewards,
+(tests/it/gym_trajectory.rs) and must agree exactly: observations, rewards,
 episode ends and every metric part."""
 
 import json
