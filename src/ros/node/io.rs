@@ -2,11 +2,12 @@
 //! (the latched command, the state, `/diagnostics`).
 
 use super::RunSummary;
-use crate::decision::TickOutput;
+use crate::decision::{Input, TickOutput};
 use crate::msg::{self, Topics};
 use crate::ros::dds::{self, advertise, command_qos, reliable_qos, sensor_qos, subscribe};
 use anyhow::Result;
-use ros2_client::Publisher;
+use futures::stream::{LocalBoxStream, StreamExt};
+use ros2_client::{MessageInfo, Publisher, ReadResult};
 
 type Sub<T> = ros2_client::Subscription<T>;
 pub(super) type InputSubscriptions = (
@@ -30,6 +31,28 @@ pub(super) fn subscribe_inputs(
         subscribe(node, &name(&t.touch)?, msg::TOUCH_TYPE, reliable_qos(32))?,
         subscribe(node, &name(&t.agenda)?, msg::AGENDA_TYPE, reliable_qos(32))?,
     ))
+}
+
+/// The four inputs as one stream, each message as it arrives (the streams
+/// take turns, so a flood on one does not starve the others).
+pub(super) fn input_stream(
+    (faces, light, touch, agenda): &InputSubscriptions,
+) -> LocalBoxStream<'_, ReadResult<(Input, MessageInfo)>> {
+    fn of<'a, M: 'static>(
+        stream: impl futures::Stream<Item = ReadResult<(M, MessageInfo)>> + 'a,
+        input: fn(M) -> Input,
+    ) -> LocalBoxStream<'a, ReadResult<(Input, MessageInfo)>> {
+        stream
+            .map(move |m| m.map(|(m, i)| (input(m), i)))
+            .boxed_local()
+    }
+    futures::stream::select_all([
+        of(faces.async_stream(), Input::Faces),
+        of(light.async_stream(), Input::Light),
+        of(touch.async_stream(), Input::Touch),
+        of(agenda.async_stream(), Input::Agenda),
+    ])
+    .boxed_local()
 }
 
 pub(super) struct Outputs {

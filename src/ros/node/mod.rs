@@ -13,10 +13,9 @@ use super::param_services::{self, Change};
 use super::params::NodeConfig;
 use super::services::{self, LifecycleServices, ParameterServices, Replies};
 use super::state_file::{Saver, restore};
-use super::ticker::{SimTicker, Ticker};
 use crate::bag::recorder::{Recorder, RecorderConfig};
 use crate::clock::wall_ns;
-use crate::decision::{DecisionLoop, Input};
+use crate::decision::DecisionLoop;
 use crate::model::{Model, ModelConfig};
 use crate::msg;
 use crate::policy::Policy;
@@ -29,7 +28,7 @@ use serde::Serialize;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use tokio::sync::mpsc;
 
 mod io;
@@ -37,7 +36,7 @@ mod policies;
 mod running;
 mod transitions;
 
-use io::{Outputs, subscribe_inputs};
+use io::{Outputs, input_stream, subscribe_inputs};
 use policies::load_policies;
 use running::{Health, Persist, PolicyWatch, Ros, Running, Schedule};
 
@@ -86,13 +85,7 @@ pub async fn run(
         .unwrap_or_else(|| NODE_NAME.into());
     let namespace = opts.ros.namespace.clone().unwrap_or_else(|| "/".into());
     let mut cfg = opts.config.clone();
-    let model_config = if cfg.model_config.is_empty() {
-        ModelConfig::default()
-    } else {
-        ModelConfig::from_file(Path::new(&cfg.model_config))?
-    };
-    let model_hash = model_config.sha256();
-    let model = Model::new(model_config);
+    let (model, model_hash) = load_model(&cfg)?;
     // A policy file that fails at start is refused loudly, and the node
     // decides with the embedded policy: a restart would fail the same way,
     // and a robot without decisions is worse than one on the shipped policy.
@@ -154,7 +147,7 @@ pub async fn run(
     // Resolved in the node's namespace and remapped once: the names on the
     // graph, and in recordings.
     let topics = cfg.topics.map(|n| opts.ros.remap(n, &namespace));
-    let (faces, light, touch, agenda) = subscribe_inputs(&mut node, &topics)?;
+    let inputs = subscribe_inputs(&mut node, &topics)?;
     let out = Outputs::advertise(&mut node, &topics, &name("/diagnostics")?)?;
     // Simulated time: ticks follow /clock (rclcpp's clock QoS: best effort,
     // the latest sample).
@@ -206,10 +199,7 @@ pub async fn run(
         ),
         None => None,
     };
-    let mut faces_s = std::pin::pin!(faces.async_stream());
-    let mut light_s = std::pin::pin!(light.async_stream());
-    let mut touch_s = std::pin::pin!(touch.async_stream());
-    let mut agenda_s = std::pin::pin!(agenda.async_stream());
+    let mut inputs = input_stream(&inputs);
     let mut discovery_ours = discovery_ours.async_sample_stream();
     let mut discovery_other = discovery_other.async_sample_stream();
     let mut distros = distro::DistroWatch::default();
@@ -231,20 +221,8 @@ pub async fn run(
             safe_sent: None,
             status_line: opts.status_line,
         },
-        schedule: Schedule {
-            ticker: Ticker::new(cfg.tick_period()),
-            sim_time: cfg.use_sim_time.then(|| SimTicker::new(cfg.tick_period())),
-            diag_every: Duration::from_secs_f64(cfg.diagnostics_period_s),
-            last_diag: Instant::now(),
-            save_every: cfg.save_every_ticks as u64,
-        },
-        policy: PolicyWatch {
-            loaded_at_start: true,
-            restoring,
-            alarm,
-            probation: None,
-            shared,
-        },
+        schedule: Schedule::new(&cfg),
+        policy: PolicyWatch::started(restoring, alarm, shared),
         persist: Persist {
             saver: Saver::spawn(state_path),
             model_hash,
@@ -292,10 +270,7 @@ pub async fn run(
                     (r.ros.say)(LogLevel::Warn, &w);
                 }
             }
-            Some(m) = faces_s.next() => r.receive(m.map(|(m, i)| (Input::Faces(m), i))),
-            Some(m) = light_s.next() => r.receive(m.map(|(m, i)| (Input::Light(m), i))),
-            Some(m) = touch_s.next() => r.receive(m.map(|(m, i)| (Input::Touch(m), i))),
-            Some(m) = agenda_s.next() => r.receive(m.map(|(m, i)| (Input::Agenda(m), i))),
+            Some(m) = inputs.next() => r.receive(m),
             Some(change) = changes.recv() => r.apply(change),
             skipped = r.schedule.ticker.tick(), if r.schedule.sim_time.is_none() && r.life == Lifecycle::Active => {
                 r.tick(&mut changes, skipped, wall_ns());
@@ -331,6 +306,18 @@ pub async fn run(
     // Half a second, so that the node is gone within a second of a signal.
     let _ = tokio::time::timeout(Duration::from_millis(500), spin).await;
     Ok(summary)
+}
+
+/// The model the node runs (`model_config`, else the embedded one) and its
+/// configuration's hash.
+fn load_model(cfg: &NodeConfig) -> Result<(Model, String)> {
+    let config = if cfg.model_config.is_empty() {
+        ModelConfig::default()
+    } else {
+        ModelConfig::from_file(Path::new(&cfg.model_config))?
+    };
+    let hash = config.sha256();
+    Ok((Model::new(config), hash))
 }
 
 /// A participant's GUID prefix.

@@ -61,6 +61,18 @@ pub(super) struct Schedule {
     pub(super) save_every: u64,
 }
 
+impl Schedule {
+    pub(super) fn new(cfg: &NodeConfig) -> Self {
+        Schedule {
+            ticker: Ticker::new(cfg.tick_period()),
+            sim_time: cfg.use_sim_time.then(|| SimTicker::new(cfg.tick_period())),
+            diag_every: Duration::from_secs_f64(cfg.diagnostics_period_s),
+            last_diag: Instant::now(),
+            save_every: cfg.save_every_ticks as u64,
+        }
+    }
+}
+
 /// The policies' standing: loaded at start, swapped, on probation, refused.
 pub(super) struct PolicyWatch {
     /// The policy was loaded (and validated) at start: the first configure
@@ -83,6 +95,24 @@ pub(super) struct Persist {
     pub(super) saver: Saver,
     pub(super) model_hash: String,
     pub(super) recorder: Option<Recorder>,
+}
+
+impl PolicyWatch {
+    /// Just after the start's policies were loaded; `alarm`: why the
+    /// configured one was refused, if it was.
+    pub(super) fn started(
+        restoring: Arc<AtomicBool>,
+        alarm: Option<String>,
+        shared: Arc<Mutex<NodeConfig>>,
+    ) -> Self {
+        PolicyWatch {
+            loaded_at_start: true,
+            restoring,
+            alarm,
+            probation: None,
+            shared,
+        }
+    }
 }
 
 /// What `/diagnostics` and the run's summary report.
