@@ -1,8 +1,8 @@
 //! `kill -9` while the node records and saves: after every kill the state
 //! file parses (the old state or the new one), every recording reads back
 //! up to its last flush (the newest may hold nothing yet), and a restart
-//! resumes from the saved state. `cargo test` kills 5 times;
-//! `MINI_DECISION_KILLS=100 cargo test --release --test it crash:: -- --nocapture` 100.
+//! resumes from the saved state. `cargo test --release --test it crash::
+//! -- --ignored` kills 5 times (CI runs it); `MINI_DECISION_KILLS=100` 100.
 
 use mini_decision::bag::{InputTopics, read_inputs};
 use mini_decision::decision::SavedState;

@@ -1,9 +1,10 @@
 //! The node with its simulated robot over DDS for a stretch of simulated
 //! time, the black-box recorder on and periodic saves: resident memory
 //! sampled, the state file read back at every sample, ticks counted, and
-//! every recorded file replayed to the live node's decisions. `cargo test`
-//! runs ten simulated minutes; `MINI_DECISION_SOAK_HOURS=24 cargo test
-//! --test soak -- --nocapture` a day (at 100x, about 15 minutes).
+//! every recorded file replayed to the live node's decisions. `cargo test
+//! --release --test it soak:: -- --ignored` runs ten simulated minutes (CI
+//! runs it); with `MINI_DECISION_SOAK_HOURS=24` a day (at 100x, about 15
+//! minutes).
 
 use mini_decision::bag::replay::{ReplayOptions, replay};
 use mini_decision::bag::{InputTopics, read_inputs};
