@@ -64,6 +64,37 @@ pub mod layouts {
     pub type Other = super::ParticipantEntities<super::Gid24>;
 }
 
+/// The distributions whose discovery format this build speaks: Humble's
+/// 24-byte Gid, or the 16-byte one of Iron and every later distribution.
+pub const SPOKEN: &[&str] = if cfg!(feature = "humble") {
+    &["humble"]
+} else {
+    &["iron", "jazzy", "kilted", "lyrical", "rolling"]
+};
+
+/// What to say of `ROS_DISTRO` at start: a warning when it names a
+/// distribution this build cannot speak to. Unset says nothing: rclpy from
+/// wheels, a bare container or a systemd unit set none, and the peers'
+/// discovery entries (`DistroWatch`) tell a mismatch better than a variable.
+pub fn env_mismatch(ros_distro: Option<&str>) -> Option<String> {
+    let d = ros_distro?.trim();
+    if d.is_empty() || SPOKEN.contains(&d) {
+        return None;
+    }
+    Some(if d == layouts::OTHER {
+        format!(
+            "ROS_DISTRO={d}, and this node is built for {}: peers of {d} will not see it in              `ros2 node list` or reach its parameters. Rebuild it with {}.",
+            SPOKEN.join(", "),
+            layouts::OTHER_FEATURES
+        )
+    } else {
+        format!(
+            "ROS_DISTRO={d} is not a distribution this build knows; it speaks to {}",
+            SPOKEN.join(", ")
+        )
+    })
+}
+
 /// The nodes of an entry whose names are ROS names (a misread layout gives
 /// none, or garbage).
 pub fn node_names<G>(e: &ParticipantEntities<G>) -> Vec<String> {
@@ -165,6 +196,19 @@ mod tests {
             .ok()
             .and_then(|e| watch.other(who, &e));
         a.or(b)
+    }
+
+    #[test]
+    fn ros_distro_is_told_only_when_it_names_another_format() {
+        assert_eq!(env_mismatch(None), None);
+        assert_eq!(env_mismatch(Some("")), None);
+        for d in SPOKEN {
+            assert_eq!(env_mismatch(Some(d)), None, "{d}");
+        }
+        let other = env_mismatch(Some(layouts::OTHER)).expect("the other format is told");
+        assert!(other.contains(layouts::OTHER_FEATURES), "{other}");
+        let odd = env_mismatch(Some("ardent")).expect("an unknown name is told");
+        assert!(odd.contains("ardent"), "{odd}");
     }
 
     #[test]

@@ -35,9 +35,10 @@ pub fn restore(
                 ),
             );
         }
+        // A first start has no state yet: nothing to act on.
         Err(StateFileError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => {
             say(
-                LogLevel::Warn,
+                LogLevel::Info,
                 &format!("no saved state at {}: fresh start", path.display()),
             );
         }

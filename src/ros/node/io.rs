@@ -1,10 +1,12 @@
-//! The node's topics: the four input subscriptions and the three outputs
-//! (the latched command, the state, `/diagnostics`).
+//! The node's topics: the four input subscriptions, `/clock`, the peers'
+//! discovery entries, and the three outputs (the latched command, the state,
+//! `/diagnostics`).
 
 use super::RunSummary;
 use crate::decision::{Input, TickOutput};
 use crate::msg::{self, Topics};
 use crate::ros::dds::{self, advertise, command_qos, reliable_qos, sensor_qos, subscribe};
+use crate::ros::distro::{self, DistroWatch};
 use anyhow::Result;
 use futures::stream::{LocalBoxStream, StreamExt};
 use ros2_client::{MessageInfo, Publisher, ReadResult};
@@ -53,6 +55,52 @@ pub(super) fn input_stream(
         of(agenda.async_stream(), Input::Agenda),
     ])
     .boxed_local()
+}
+
+/// `/clock`, for simulated time (rclcpp's clock QoS: best effort, the
+/// latest sample).
+pub(super) fn subscribe_clock(
+    node: &mut ros2_client::Node,
+    name: &ros2_client::Name,
+) -> Result<Sub<msg::Clock>> {
+    let qos = sensor_qos().history(ros2_client::qos::History::KeepLast { depth: 1 });
+    subscribe(node, name, msg::CLOCK_TYPE, qos)
+}
+
+/// A warning for each peer participant that speaks the other ROS 2
+/// distribution's discovery format (`distro`), read from every peer's
+/// `ros_discovery_info` in both layouts.
+pub(super) fn distro_warnings(
+    context: &ros2_client::Context,
+) -> Result<LocalBoxStream<'static, String>> {
+    use futures::future::ready;
+    let ours = dds::dds_reader::<distro::layouts::Ours>(context, distro::TOPIC, distro::TYPE)?;
+    let other = dds::dds_reader::<distro::layouts::Other>(context, distro::TOPIC, distro::TYPE)?;
+    let both = futures::stream::select(
+        ours.async_sample_stream()
+            .map(|e| e.map(futures::future::Either::Left)),
+        other
+            .async_sample_stream()
+            .map(|e| e.map(futures::future::Either::Right)),
+    );
+    let mut watch = DistroWatch::default();
+    Ok(both
+        .filter_map(move |e| {
+            use futures::future::Either::{Left, Right};
+            ready(match e {
+                Ok(Left(e)) => watch.ours(prefix(e.sample_info().writer_guid()), e.value()),
+                Ok(Right(e)) => watch.other(prefix(e.sample_info().writer_guid()), e.value()),
+                Err(_) => None,
+            })
+        })
+        .boxed_local())
+}
+
+/// A participant's GUID prefix.
+fn prefix(writer: ros2_client::dds::rustdds::GUID) -> [u8; 12] {
+    let mut p = [0; 12];
+    p.copy_from_slice(&writer.to_bytes()[..12]);
+    p
 }
 
 pub(super) struct Outputs {

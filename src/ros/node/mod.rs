@@ -6,7 +6,7 @@
 //! those lives in a module of its own; this one is the loop that joins them.
 
 use super::args::RosArgs;
-use super::dds::{self, DiscoveryRange, subscribe};
+use super::dds::{self, DiscoveryRange};
 use super::distro;
 use super::lifecycle::{self, Lifecycle};
 use super::param_services::{self, Change};
@@ -17,7 +17,6 @@ use crate::bag::recorder::{Recorder, RecorderConfig};
 use crate::clock::wall_ns;
 use crate::decision::DecisionLoop;
 use crate::model::{Model, ModelConfig};
-use crate::msg;
 use crate::policy::Policy;
 use anyhow::Result;
 use futures::StreamExt;
@@ -36,7 +35,7 @@ mod policies;
 mod running;
 mod transitions;
 
-use io::{Outputs, input_stream, subscribe_inputs};
+use io::{Outputs, distro_warnings, input_stream, subscribe_clock, subscribe_inputs};
 use policies::load_policies;
 use running::{Health, Persist, PolicyWatch, Ros, Running, Schedule};
 
@@ -104,10 +103,7 @@ pub async fn run(
     let options = param_services::declare(&shared, tx, &running, &restoring);
 
     let context = dds::context(opts.domain_id, opts.discovery)?;
-    let discovery_ours =
-        dds::dds_reader::<distro::layouts::Ours>(&context, distro::TOPIC, distro::TYPE)?;
-    let discovery_other =
-        dds::dds_reader::<distro::layouts::Other>(&context, distro::TOPIC, distro::TYPE)?;
+    let mut distro_warnings = distro_warnings(&context)?;
     let mut node = context
         .new_node(
             NodeName::new(&namespace, &node_name)
@@ -116,32 +112,9 @@ pub async fn run(
         )
         .map_err(|e| anyhow::anyhow!("creating the node: {e:?}"))?;
     running.store(true, Ordering::SeqCst);
-    let spinner = node
-        .spinner()
-        .map_err(|e| anyhow::anyhow!("spinner: {e:?}"))?;
-    let spin = tokio::spawn(async move {
-        if let Err(e) = spinner.spin().await {
-            tracing::error!("ROS spinner stopped: {e:?}");
-        }
-    });
+    let spin = spin(&mut node)?;
     let log = node.logging_handle();
-    let say = |level: LogLevel, text: &str| {
-        match level {
-            LogLevel::Fatal | LogLevel::Error => tracing::error!("{text}"),
-            LogLevel::Warn => tracing::warn!("{text}"),
-            LogLevel::Info => tracing::info!("{text}"),
-            LogLevel::Debug => tracing::debug!("{text}"),
-        }
-        log.rosout_raw(
-            ros2_client::builtin_interfaces::Time::now(),
-            level,
-            &node_name,
-            text,
-            file!(),
-            "run",
-            line!(),
-        );
-    };
+    let say = |level: LogLevel, text: &str| rosout(&log, &node_name, level, text);
 
     let name = |n: &str| dds::ros_name(&opts.ros, &namespace, n);
     // Resolved in the node's namespace and remapped once: the names on the
@@ -149,18 +122,9 @@ pub async fn run(
     let topics = cfg.topics.map(|n| opts.ros.remap(n, &namespace));
     let inputs = subscribe_inputs(&mut node, &topics)?;
     let out = Outputs::advertise(&mut node, &topics, &name("/diagnostics")?)?;
-    // Simulated time: ticks follow /clock (rclcpp's clock QoS: best effort,
-    // the latest sample).
-    let clock = if cfg.use_sim_time {
-        let qos = dds::sensor_qos().history(ros2_client::qos::History::KeepLast { depth: 1 });
-        Some(subscribe::<msg::Clock>(
-            &mut node,
-            &name("/clock")?,
-            msg::CLOCK_TYPE,
-            qos,
-        )?)
-    } else {
-        None
+    let clock = match cfg.use_sim_time {
+        true => Some(subscribe_clock(&mut node, &name("/clock")?)?),
+        false => None,
     };
 
     let (mapping, unknown_rmw) = services::mapping_for(opts.rmw_implementation.as_deref());
@@ -191,6 +155,9 @@ pub async fn run(
     if let Some(w) = unknown_rmw {
         say(LogLevel::Warn, &w);
     }
+    if let Some(w) = distro::env_mismatch(std::env::var("ROS_DISTRO").ok().as_deref()) {
+        say(LogLevel::Warn, &w);
+    }
 
     let recorder = match &opts.record {
         Some(rc) => Some(
@@ -200,9 +167,6 @@ pub async fn run(
         None => None,
     };
     let mut inputs = input_stream(&inputs);
-    let mut discovery_ours = discovery_ours.async_sample_stream();
-    let mut discovery_other = discovery_other.async_sample_stream();
-    let mut distros = distro::DistroWatch::default();
     let mut clock_s = match &clock {
         Some(c) => c.async_stream().boxed_local(),
         None => futures::stream::pending().boxed_local(),
@@ -258,18 +222,7 @@ pub async fn run(
                     break;
                 }
             }
-            Some(Ok(e)) = discovery_ours.next() => {
-                let who = prefix(e.sample_info().writer_guid());
-                if let Some(w) = distros.ours(who, e.value()) {
-                    (r.ros.say)(LogLevel::Warn, &w);
-                }
-            }
-            Some(Ok(e)) = discovery_other.next() => {
-                let who = prefix(e.sample_info().writer_guid());
-                if let Some(w) = distros.other(who, e.value()) {
-                    (r.ros.say)(LogLevel::Warn, &w);
-                }
-            }
+            Some(w) = distro_warnings.next() => (r.ros.say)(LogLevel::Warn, &w),
             Some(m) = inputs.next() => r.receive(m),
             Some(change) = changes.recv() => r.apply(change),
             skipped = r.schedule.ticker.tick(), if r.schedule.sim_time.is_none() && r.life == Lifecycle::Active => {
@@ -298,14 +251,49 @@ pub async fn run(
     };
     let summary = r.stop().await;
     drop(parameters);
-    // DDS gets time to deliver the safe command.
+    leave(node, spin, linger).await;
+    Ok(summary)
+}
+
+/// Runs the node's spinner (it serves the parameter services) in a task.
+fn spin(node: &mut ros2_client::Node) -> Result<tokio::task::JoinHandle<()>> {
+    let spinner = node
+        .spinner()
+        .map_err(|e| anyhow::anyhow!("spinner: {e:?}"))?;
+    Ok(tokio::spawn(async move {
+        if let Err(e) = spinner.spin().await {
+            tracing::error!("ROS spinner stopped: {e:?}");
+        }
+    }))
+}
+
+/// Logs `text` to the terminal and to `/rosout`.
+fn rosout(log: &impl RosoutRaw, node_name: &str, level: LogLevel, text: &str) {
+    match level {
+        LogLevel::Fatal | LogLevel::Error => tracing::error!("{text}"),
+        LogLevel::Warn => tracing::warn!("{text}"),
+        LogLevel::Info => tracing::info!("{text}"),
+        LogLevel::Debug => tracing::debug!("{text}"),
+    }
+    log.rosout_raw(
+        ros2_client::builtin_interfaces::Time::now(),
+        level,
+        node_name,
+        text,
+        file!(),
+        "run",
+        line!(),
+    );
+}
+
+/// Leaves the graph once the last command is out: `linger` for DDS to
+/// deliver it, then the spinner finishes (it holds the parameter services)
+/// before the participant goes, so that peers are told we left.
+async fn leave(node: ros2_client::Node, spin: tokio::task::JoinHandle<()>, linger: Duration) {
     tokio::time::sleep(linger).await;
-    // Let the spinner finish (it holds the parameter services) before the
-    // DDS participant goes, so that peers are told we left.
     drop(node); // tells the spinner to stop
     // Half a second, so that the node is gone within a second of a signal.
     let _ = tokio::time::timeout(Duration::from_millis(500), spin).await;
-    Ok(summary)
 }
 
 /// The model the node runs (`model_config`, else the embedded one) and its
@@ -318,11 +306,4 @@ fn load_model(cfg: &NodeConfig) -> Result<(Model, String)> {
     };
     let hash = config.sha256();
     Ok((Model::new(config), hash))
-}
-
-/// A participant's GUID prefix.
-fn prefix(writer: ros2_client::dds::rustdds::GUID) -> [u8; 12] {
-    let mut p = [0; 12];
-    p.copy_from_slice(&writer.to_bytes()[..12]);
-    p
 }
