@@ -1,13 +1,20 @@
-"""The node among a real ROS 2, on the middleware RMW_IMPLEMENTATION names:
-rclpy publishers of the sensor and agenda messages and subscribers of the
-node's outputs, the ros2 CLI (topic, node, param, lifecycle, service), ros2
-run, ros2 launch, simulated time, ros2 bag play --clock of a recorded session
-(where rosbag2 is installed), and a build for another distribution. Run by tests/ros2/run.sh, inside a
-network namespace, with the installation and this repository's packages
-sourced. Every check prints PASS or FAIL; the last line says whether all
+"""The node among a real ROS 2, on the middleware RMW_IMPLEMENTATION names.
+
+The rclpy checks run wherever rclpy does: rclpy publishers of the sensor and
+agenda messages, subscribers of the node's outputs, the graph as rclpy sees
+it, QoS, the parameter and lifecycle services called from rclpy clients, a
+late joiner of the latched command, simulated time. Where the ros2 CLI is
+installed (a full installation, tests/ros2/run.sh) the CLI checks run too:
+topic, node, param, lifecycle and service commands, ros2 run, ros2 launch,
+ros2 bag play --clock of a recorded session, and a build for another
+distribution. With rclpy from wheels (tests/ros2/wheels.sh) there is no CLI,
+and the node runs from --bin.
+
+Run inside a network namespace, with rclpy and this repository's messages
+importable. Every check prints PASS or FAIL; the last line says whether all
 passed.
 
-    python3 tests/ros2/suite.py --models DIR --work DIR
+    python3 tests/ros2/suite.py --models DIR --work DIR [--bin NODE_BINARY]
 """
 
 import argparse
@@ -23,6 +30,10 @@ import time
 import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
 from mini_decision_msgs.msg import ActionCommand, AgendaEvent, DecisionState, Touch
 from rcl_interfaces.msg import Log
 from rclpy.executors import SingleThreadedExecutor
@@ -33,7 +44,11 @@ from vision_msgs.msg import Detection2D, Detection2DArray, ObjectHypothesisWithP
 
 RMW = os.environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 NODE = "/mini_decision"
+CLI = shutil.which("ros2") is not None
 results = []
+# Each fresh service client's first call, (service, seconds): a peer that
+# waits seconds for its first answer sees a stalled robot.
+first_calls = []
 
 
 def check(name, ok, detail=""):
@@ -137,11 +152,57 @@ class Peer:
 
 
 def start(args, log, extra=()):
-    """`ros2 run mini_decision mini_decision_node` in a session of its own."""
-    cmd = ["ros2", "run", "mini_decision", "mini_decision_node", "--ros-args",
+    """The node in a session of its own: `--bin` when given, else `ros2 run
+    mini_decision mini_decision_node`."""
+    node = [args.bin, "node"] if args.bin else ["ros2", "run", "mini_decision",
+                                                "mini_decision_node"]
+    cmd = [*node, "--ros-args",
            "-p", "models_dir:=%s" % args.models_copy,
            "-p", "state_file:=%s" % os.path.join(args.work, "state-%s.json" % RMW), *extra]
     return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def call(peer, srv_type, name, request, seconds=10):
+    """One request from a fresh client, as a new peer makes it: the response
+    (None when none came) and how long it took after the service was seen."""
+    client = peer.node.create_client(srv_type, name)
+    try:
+        if not client.wait_for_service(timeout_sec=seconds):
+            return None
+        t0 = time.time()
+        future = client.call_async(request)
+        while not future.done() and time.time() < t0 + seconds:
+            time.sleep(0.005)
+        first_calls.append((name, time.time() - t0))
+        return future.result() if future.done() else None
+    finally:
+        peer.node.destroy_client(client)
+
+
+def node_seen(peer, name, seconds=20):
+    """Whether rclpy's graph shows the node `name` ("/ns/node")."""
+    deadline = time.time() + seconds
+    while time.time() < deadline:
+        if name in ["%s/%s" % (ns.rstrip("/"), n)
+                    for n, ns in peer.node.get_node_names_and_namespaces()]:
+            return True
+        time.sleep(0.2)
+    return False
+
+
+def string_param(name, value):
+    return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_STRING,
+                                                     string_value=value))
+
+
+def change_state(peer, transition_id, label):
+    req = ChangeState.Request(transition=Transition(id=transition_id, label=label))
+    return call(peer, ChangeState, NODE + "/change_state", req)
+
+
+def current_state(peer):
+    r = call(peer, GetState, NODE + "/get_state", GetState.Request())
+    return r.current_state.label if r else None
 
 
 def stop(proc, sig=signal.SIGINT, seconds=10):
@@ -152,6 +213,182 @@ def stop(proc, sig=signal.SIGINT, seconds=10):
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGKILL)
         return proc.wait()
+
+
+def rclpy_graph(peer):
+    """The node, its topics with their types and its QoS, as rclpy sees them."""
+    check("rclpy's graph shows %s" % NODE, node_seen(peer, NODE))
+    name, ns = NODE.rsplit("/", 1)[1], "/"
+    deadline, pubs, subs, srvs = time.time() + 10, {}, {}, {}
+    want_pubs = {"/mini/decision/action": "mini_decision_msgs/msg/ActionCommand",
+                 "/mini/decision/state": "mini_decision_msgs/msg/DecisionState",
+                 "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+                 "/rosout": "rcl_interfaces/msg/Log"}
+    want_subs = {"/mini/faces": "vision_msgs/msg/Detection2DArray",
+                 "/mini/light": "sensor_msgs/msg/Illuminance",
+                 "/mini/touch": "mini_decision_msgs/msg/Touch",
+                 "/mini/agenda": "mini_decision_msgs/msg/AgendaEvent"}
+    want_srvs = {NODE + "/get_parameters": "rcl_interfaces/srv/GetParameters",
+                 NODE + "/set_parameters": "rcl_interfaces/srv/SetParameters",
+                 NODE + "/change_state": "lifecycle_msgs/srv/ChangeState",
+                 NODE + "/get_state": "lifecycle_msgs/srv/GetState"}
+    has = lambda got, want: all(t in got.get(k, []) for k, t in want.items())
+    while time.time() < deadline:
+        pubs = dict(peer.node.get_publisher_names_and_types_by_node(name, ns))
+        subs = dict(peer.node.get_subscriber_names_and_types_by_node(name, ns))
+        srvs = dict(peer.node.get_service_names_and_types_by_node(name, ns))
+        if has(pubs, want_pubs) and has(subs, want_subs) and has(srvs, want_srvs):
+            break
+        time.sleep(0.3)
+    check("rclpy: the node's publishers and their types", has(pubs, want_pubs), repr(pubs))
+    check("rclpy: the node's subscriptions and their types", has(subs, want_subs), repr(subs))
+    check("rclpy: the node's parameter and lifecycle services", has(srvs, want_srvs),
+          repr(srvs))
+    info = peer.node.get_publishers_info_by_topic("/mini/decision/action")
+    qos = [(i.qos_profile.reliability, i.qos_profile.durability) for i in info]
+    check("rclpy: the command is reliable and latched (transient local)",
+          qos == [(ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL)], repr(qos))
+    info = peer.node.get_subscriptions_info_by_topic("/mini/faces")
+    check("rclpy: the faces subscription is best effort, as sensor data",
+          [i.qos_profile.reliability for i in info if i.node_name == name]
+          == [ReliabilityPolicy.BEST_EFFORT], repr(info))
+
+
+def sensors_in_commands_out(peer):
+    """Faces, light, touch and agenda from rclpy reach the node's state; its
+    commands, /diagnostics and /rosout reach rclpy."""
+    for _ in range(20):
+        peer.publish_sensors()
+        time.sleep(0.1)
+    s = peer.wait(peer.states, lambda s: s.user > 0 and s.light > 0)
+    check("rclpy faces and light reach the node's state", s is not None,
+          "states seen: %d" % peer.count(peer.states))
+    # 400 lux on the default full scale of 500 lux (lux_full_scale) is 80.
+    s = peer.wait(peer.states, lambda s: abs(s.light - 80.0) < 1e-9, seconds=5)
+    check("an rclpy Illuminance of 400 lux is DecisionState.light 80", s is not None,
+          "light %r" % (peer.states[-1].light if peer.states else None))
+    ev = AgendaEvent(kind=AgendaEvent.KIND_REMINDER, priority=AgendaEvent.PRIORITY_HIGH,
+                     id="pills-1", text="take your pills")
+    ev.header.stamp = peer.node.get_clock().now().to_msg()
+    peer.agenda.publish(ev)
+    touch = Touch(sensor=Touch.SENSOR_BELLY, pressed=True)
+    touch.header.stamp = ev.header.stamp
+    peer.touch.publish(touch)
+    s = peer.wait(peer.states, lambda s: s.agenda_kind == AgendaEvent.KIND_REMINDER, seconds=10)
+    check("an rclpy AgendaEvent is pending in the state", s is not None)
+    deadline = time.time() + 30
+    served = None
+    while time.time() < deadline and served is None:
+        peer.publish_sensors()
+        served = peer.wait(peer.commands, lambda c: c.agenda_id == "pills-1", seconds=0.5)
+    check("the command that serves the reminder carries it",
+          served is not None and served.action == ActionCommand.ACTION_TELL_REMINDER
+          and served.agenda_text == "take your pills", repr(served))
+    d = peer.wait(peer.diagnostics, lambda a: any("mini_decision" in st.name for st in a.status))
+    check("rclpy reads /diagnostics", d is not None)
+    log = peer.wait(peer.logs, lambda m: m.name == "mini_decision" and "started" in m.msg)
+    check("rclpy reads the node's start on /rosout", log is not None)
+
+
+def rclpy_parameters(args, peer):
+    """Get, list, describe and set from rclpy clients: a refused value with
+    its reason, a policy swap the next ticks run."""
+    r = call(peer, GetParameters, NODE + "/get_parameters",
+             GetParameters.Request(names=["tick_period_s"]))
+    check("rclpy get_parameters: tick_period_s is 0.5",
+          r is not None and [v.double_value for v in r.values] == [0.5], repr(r))
+    r = call(peer, ListParameters, NODE + "/list_parameters", ListParameters.Request())
+    names = list(r.result.names) if r else []
+    check("rclpy list_parameters",
+          all(n in names for n in ["policy_path", "topics.faces", "use_sim_time"]), repr(names))
+    r = call(peer, DescribeParameters, NODE + "/describe_parameters",
+             DescribeParameters.Request(names=["models_dir"]))
+    check("rclpy describe_parameters: models_dir is read-only",
+          r is not None and [d.read_only for d in r.descriptors] == [True], repr(r))
+    r = call(peer, SetParameters, NODE + "/set_parameters",
+             SetParameters.Request(parameters=[string_param("policy_path", "missing.onnx")]))
+    check("rclpy set_parameters refuses a missing policy with its reason",
+          r is not None and not r.results[0].successful and "missing.onnx" in r.results[0].reason,
+          repr(r))
+    ddqn = policy_id(os.path.join(args.models_copy, "ddqn.onnx"))
+    since = peer.count(peer.logs)
+    r = call(peer, SetParameters, NODE + "/set_parameters",
+             SetParameters.Request(parameters=[string_param("policy_path", "ddqn.onnx")]))
+    check("rclpy set_parameters swaps a valid policy in",
+          r is not None and r.results[0].successful, repr(r))
+    s = peer.wait(peer.states, lambda s: s.policy_id == ddqn, seconds=10)
+    check("the next ticks run the new policy", s is not None)
+    log = peer.wait(peer.logs, lambda m: "policy swapped" in m.msg, since=since, seconds=10)
+    check("rclpy reads the swap on /rosout", log is not None and log.name == "mini_decision",
+          repr(log))
+    call(peer, SetParameters, NODE + "/set_parameters",
+         SetParameters.Request(parameters=[string_param("policy_path", "rainbow.onnx")]))
+
+
+def rclpy_lifecycle(peer):
+    """The lifecycle services from rclpy: state, transitions, deactivate
+    (ACTION_NONE) and activate again."""
+    check("rclpy get_state: active", current_state(peer) == "active")
+    r = call(peer, GetAvailableTransitions, NODE + "/get_available_transitions",
+             GetAvailableTransitions.Request())
+    labels = [t.transition.label for t in r.available_transitions] if r else []
+    check("rclpy get_available_transitions from active", "deactivate" in labels, repr(labels))
+    since = peer.count(peer.commands)
+    r = change_state(peer, Transition.TRANSITION_DEACTIVATE, "deactivate")
+    check("rclpy change_state deactivate", r is not None and r.success, repr(r))
+    none = peer.wait(peer.commands, lambda c: c.action == ActionCommand.ACTION_NONE, since=since)
+    check("deactivate publishes ACTION_NONE", none is not None)
+    check("rclpy get_state: inactive", current_state(peer) == "inactive")
+    since = peer.count(peer.commands)
+    r = change_state(peer, Transition.TRANSITION_ACTIVATE, "activate")
+    cmd = peer.wait(peer.commands, lambda c: c.action != ActionCommand.ACTION_NONE, since=since)
+    check("activate commands again", r is not None and r.success and cmd is not None, repr(r))
+
+
+def late_joiner(peer):
+    """A subscriber that joins late, with the command's QoS, gets the
+    current command."""
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    for _ in range(10):  # commands flow for a while first
+        peer.publish_sensors()
+        time.sleep(0.3)
+    got = []
+    sub = peer.node.create_subscription(ActionCommand, "/mini/decision/action",
+                                        got.append, latched)
+    time.sleep(2.0)
+    with peer.lock:
+        current = peer.commands[-1] if peer.commands else None
+    peer.node.destroy_subscription(sub)
+    stale = [c.tick for c in got[:-1]]
+    print("  late joiner: %d samples, the ticks before the last: %r" % (len(got), stale),
+          flush=True)
+    check("a late joiner gets the current command",
+          got and current is not None and got[-1].tick == current.tick,
+          "got ticks %r, current %r" % ([c.tick for c in got], current and current.tick))
+
+
+def rclpy_shutdown(proc, peer):
+    since = peer.count(peer.commands)
+    r = change_state(peer, Transition.TRANSITION_ACTIVE_SHUTDOWN, "shutdown")
+    check("rclpy change_state shutdown", r is not None and r.success, repr(r))
+    none = peer.wait(peer.commands, lambda c: c.action == ActionCommand.ACTION_NONE, since=since)
+    check("shutdown publishes ACTION_NONE", none is not None)
+    try:
+        code = proc.wait(10)
+    except subprocess.TimeoutExpired:
+        code = stop(proc)
+    check("shutdown ends the process, status 0", code == 0, "status %s" % code)
+
+
+def first_requests():
+    """How long each fresh client's first request waited. Not a check yet:
+    on Fast DDS some wait one writer heartbeat period, 3 s (DEVELOPERS.md),
+    which a peer sees as a stalled node; the figures say how often."""
+    slow = [(n, round(t, 2)) for n, t in first_calls if t > 0.5]
+    worst = max((t for _, t in first_calls), default=0)
+    print("  %d first requests, the slowest %.3f s; over 0.5 s: %r"
+          % (len(first_calls), worst, slow), flush=True)
 
 
 def graph_and_topics(peer):
@@ -175,29 +412,6 @@ def graph_and_topics(peer):
           rc == 0 and "Publisher count: 1" in out and "TRANSIENT_LOCAL" in out
           and "AUTOMATIC" in out, out)
 
-    for _ in range(20):
-        peer.publish_sensors()
-        time.sleep(0.1)
-    s = peer.wait(peer.states, lambda s: s.user > 0 and s.light > 0)
-    check("rclpy faces and light reach the node's state", s is not None,
-          "states seen: %d" % peer.count(peer.states))
-    ev = AgendaEvent(kind=AgendaEvent.KIND_REMINDER, priority=AgendaEvent.PRIORITY_HIGH,
-                     id="pills-1", text="take your pills")
-    ev.header.stamp = peer.node.get_clock().now().to_msg()
-    peer.agenda.publish(ev)
-    touch = Touch(sensor=Touch.SENSOR_BELLY, pressed=True)
-    touch.header.stamp = ev.header.stamp
-    peer.touch.publish(touch)
-    s = peer.wait(peer.states, lambda s: s.agenda_kind == AgendaEvent.KIND_REMINDER, seconds=10)
-    check("an rclpy AgendaEvent is pending in the state", s is not None)
-    deadline = time.time() + 30
-    served = None
-    while time.time() < deadline and served is None:
-        peer.publish_sensors()
-        served = peer.wait(peer.commands, lambda c: c.agenda_id == "pills-1", seconds=0.5)
-    check("the command that serves the reminder carries it",
-          served is not None and served.action == ActionCommand.ACTION_TELL_REMINDER
-          and served.agenda_text == "take your pills", repr(served))
     rc, out = ros2("topic", "echo", "--once", "/mini/decision/state")
     check("ros2 topic echo --once decodes the state", rc == 0 and "policy_id:" in out, out)
     try:
@@ -209,8 +423,6 @@ def graph_and_topics(peer):
         rates = []
     check("ros2 topic hz: the state at 2 Hz", rates and 1.6 <= rates[-1] <= 2.4,
           "rates %r" % rates)
-    d = peer.wait(peer.diagnostics, lambda a: any("mini_decision" in st.name for st in a.status))
-    check("rclpy reads /diagnostics", d is not None)
 
 
 def parameters(args, peer):
@@ -274,22 +486,9 @@ def lifecycle(peer):
     check("ros2 service call get_state", rc == 0 and "label='active'" in out, out)
 
 
-def shutdown(proc, peer):
-    since = peer.count(peer.commands)
-    rc, out = ros2("lifecycle", "set", NODE, "shutdown")
-    check("ros2 lifecycle set shutdown", rc == 0 and "successful" in out.lower(), out)
-    none = peer.wait(peer.commands, lambda c: c.action == ActionCommand.ACTION_NONE, since=since)
-    check("shutdown publishes ACTION_NONE", none is not None)
-    try:
-        code = proc.wait(10)
-    except subprocess.TimeoutExpired:
-        code = stop(proc)
-    check("shutdown ends the process, status 0", code == 0, "status %s" % code)
-
-
 def simulated_time(args, peer, log):
     proc = start(args, log, ["-p", "use_sim_time:=true", "-r", "__node:=mini_sim"])
-    eventually(["node", "list"], lambda o: "/mini_sim" in o.split(), seconds=20)
+    node_seen(peer, "/mini_sim")
     since = peer.count(peer.states)
     t0 = 1000 * 10**9  # simulated: far from the wall clock
     for k in range(200):  # 10 s of ROS time, 0.05 s a step, at 5x
@@ -316,7 +515,7 @@ def bag_play(args, peer, log):
     check("ros2 bag info reads a recorded session", rc == 0 and "Messages:          2562" in out
           and "vision_msgs/msg/Detection2DArray" in out, out)
     proc = start(args, log, ["-p", "use_sim_time:=true", "-r", "__node:=mini_bag"])
-    eventually(["node", "list"], lambda o: "/mini_bag" in o.split(), seconds=20)
+    node_seen(peer, "/mini_bag")
     since = peer.count(peer.states)
     # The fixture predates the reliable touch topic: its recorded QoS is
     # overridden, as for any bag recorded from a best-effort touch driver.
@@ -356,7 +555,7 @@ def other_distribution(args):
     """The node built for another distribution than the peers': it says so
     in its log (ros2 node list cannot show it)."""
     if not args.other_bin:
-        print("SKIP a build for another distribution: run.sh built none", flush=True)
+        print("SKIP a build for another distribution: none given (--other-bin)", flush=True)
         return
     log_path = os.path.join(args.work, "other-%s.log" % RMW)
     with open(log_path, "w") as log:
@@ -374,9 +573,16 @@ def other_distribution(args):
 
 
 def quiet_log(log_path):
-    """No DDS library warnings in the node's log (it ran beside real peers)."""
-    noisy = [line for line in open(log_path) if " WARN rustdds" in line or "WARN cdr_" in line]
-    check("the node's log has no RustDDS warnings", not noisy, "".join(noisy[:3]))
+    """No warning or error in the node's log of a healthy run beside real
+    peers, up to its last tick ("stopped after"), but for what the suite
+    provoked (the refused missing.onnx). (After it, RustDDS reports that it
+    cannot leave the multicast group of a network namespace's only
+    interface, lo, as the namespace's device list goes: not the node's.)"""
+    lines = open(log_path).read().split("stopped after")[0].splitlines()
+    noisy = [line for line in lines
+             if (" WARN " in line or " ERROR " in line) and "missing.onnx" not in line]
+    check("the node's log has no warnings while it runs", lines and not noisy,
+          "\n".join(noisy[:3]))
 
 
 def main():
@@ -384,6 +590,7 @@ def main():
     ap.add_argument("--models", required=True)
     ap.add_argument("--work", required=True)
     ap.add_argument("--other-bin", help="the node built for another ROS 2 distribution")
+    ap.add_argument("--bin", help="the node's binary (default: ros2 run mini_decision)")
     args = ap.parse_args()
     args.repo = os.path.dirname(os.path.abspath(args.models))
     args.models_copy = os.path.join(args.work, "models-%s" % RMW)
@@ -394,18 +601,31 @@ def main():
     with open(log_path, "w") as log:
         proc = start(args, log, ["-p", "tick_period_s:=0.5"])
         try:
-            graph_and_topics(peer)
-            parameters(args, peer)
-            lifecycle(peer)
-            shutdown(proc, peer)
-            simulated_time(args, peer, log)
-            bag_play(args, peer, log)
-            launch(log)
-            other_distribution(args)
+            rclpy_graph(peer)
+            sensors_in_commands_out(peer)
+            rclpy_parameters(args, peer)
+            rclpy_lifecycle(peer)
+            late_joiner(peer)
+            if CLI:
+                graph_and_topics(peer)
+                parameters(args, peer)
+                lifecycle(peer)
+            rclpy_shutdown(proc, peer)
+            first_requests()
         finally:
             stop(proc)
-            ros2("daemon", "stop")
     quiet_log(log_path)
+    # The other runs log apart: the check above reads one healthy run.
+    with open(os.path.join(args.work, "others-%s.log" % RMW), "w") as log:
+        try:
+            simulated_time(args, peer, log)
+            if CLI:
+                bag_play(args, peer, log)
+                launch(log)
+            other_distribution(args)
+        finally:
+            if CLI:
+                ros2("daemon", "stop")
     passed = all(results)
     if not passed:
         print("--- the node's log (last 40 lines)")
