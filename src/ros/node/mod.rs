@@ -212,16 +212,20 @@ pub async fn run(
     let sv = &lifecycle_sv;
     let mut lifecycle_requests = sv.requests();
     let mut parameters = Box::pin(parameter_sv.serve(&node, &replies));
+    // Lifecycle replies on their way: a reply to a new client may wait for
+    // its reader to match, and no tick waits with it.
+    let mut replying = futures::stream::FuturesUnordered::new();
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
             () = &mut parameters => unreachable!("the parameter services answer for ever"),
             Some(req) = lifecycle_requests.next() => {
-                r.answer_lifecycle(sv, &replies, req).await;
+                replying.push(r.answer_lifecycle(sv, &replies, req));
                 if r.life == Lifecycle::Finalized {
                     break;
                 }
             }
+            Some(()) = replying.next() => {}
             Some(w) = distro_warnings.next() => (r.ros.say)(LogLevel::Warn, &w),
             Some(m) = inputs.next() => r.receive(m),
             Some(change) = changes.recv() => r.apply(change),
@@ -249,6 +253,12 @@ pub async fn run(
     } else {
         Duration::from_millis(250)
     };
+    // A shutdown transition's reply goes out; a signal does not wait for
+    // replies (the node must be gone within a second).
+    if r.life == Lifecycle::Finalized {
+        while replying.next().await.is_some() {}
+    }
+    drop(replying);
     let summary = r.stop().await;
     drop(parameters);
     leave(node, spin, linger).await;

@@ -9,16 +9,20 @@ use crate::policy::Policy;
 use crate::ros::lifecycle::{self, Lifecycle};
 use crate::ros::services::{LifecycleRequest, LifecycleServices, Replies};
 use crate::ros::ticker::Ticker;
+use futures::future::LocalBoxFuture;
 use ros2_client::log::LogLevel;
 
 impl Running<'_> {
-    /// Answers a request to the lifecycle services.
-    pub(super) async fn answer_lifecycle(
+    /// Answers a request to the lifecycle services: the transition happens
+    /// now; the reply, which may wait for the client's reader to match
+    /// (`Replies::send`), is the returned future, so that no tick waits
+    /// for it.
+    pub(super) fn answer_lifecycle<'s>(
         &mut self,
-        sv: &LifecycleServices,
-        replies: &Replies,
+        sv: &'s LifecycleServices,
+        replies: &'s Replies,
         req: LifecycleRequest,
-    ) {
+    ) -> LocalBoxFuture<'s, ()> {
         use lifecycle::*;
         match req {
             LifecycleRequest::ChangeState(id, transition) => {
@@ -30,42 +34,34 @@ impl Running<'_> {
                     }
                 };
                 let answer = ChangeStateResponse { success };
-                replies
-                    .send(&sv.change_state, "change_state", id, answer)
-                    .await;
+                Box::pin(replies.send(&sv.change_state, "change_state", id, answer))
             }
             LifecycleRequest::GetState(id) => {
                 let answer = GetStateResponse {
                     current_state: self.life.msg(),
                 };
-                replies.send(&sv.get_state, "get_state", id, answer).await;
+                Box::pin(replies.send(&sv.get_state, "get_state", id, answer))
             }
             LifecycleRequest::AvailableStates(id) => {
                 let answer = GetAvailableStatesResponse {
                     available_states: all_states(),
                 };
                 let server = &sv.get_available_states;
-                replies
-                    .send(server, "get_available_states", id, answer)
-                    .await;
+                Box::pin(replies.send(server, "get_available_states", id, answer))
             }
             LifecycleRequest::AvailableTransitions(id) => {
                 let answer = GetAvailableTransitionsResponse {
                     available_transitions: available(self.life),
                 };
                 let server = &sv.get_available_transitions;
-                replies
-                    .send(server, "get_available_transitions", id, answer)
-                    .await;
+                Box::pin(replies.send(server, "get_available_transitions", id, answer))
             }
             LifecycleRequest::TransitionGraph(id) => {
                 let answer = GetAvailableTransitionsResponse {
                     available_transitions: graph(),
                 };
                 let server = &sv.get_transition_graph;
-                replies
-                    .send(server, "get_transition_graph", id, answer)
-                    .await;
+                Box::pin(replies.send(server, "get_transition_graph", id, answer))
             }
         }
     }
