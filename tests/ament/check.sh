@@ -2,8 +2,8 @@
 # The ament package (ament/mini_decision) through a real colcon build with
 # Debian's ament_cmake and colcon (no ROS 2 distribution needed): the install
 # tree ros2 run and launch_ros look in, and the installed node run from
-# elsewhere, finding the installed policies by itself. Reuses the crate's dev
-# build (cargo test's), so it costs seconds. `ros2 run` and `ros2 launch`
+# elsewhere, finding the installed policies by itself. Reuses the README's
+# release build (cargo build --release), so it costs seconds. `ros2 run` and `ros2 launch`
 # themselves are tried by tests/ros2/run.sh against an installed ROS 2.
 #   tests/ament/check.sh   (needs: ament-cmake python3-ament-index colcon python3-colcon-ros
 #                           python3-colcon-cmake python3-colcon-recursive-crawl ...; see .ci/run)
@@ -16,7 +16,7 @@ cargo_dir=$(dirname "$(command -v cargo)")
 export PATH=/usr/bin:/bin:/usr/sbin:/sbin:$cargo_dir
 cd "$work"
 CARGO_TARGET_DIR="$root/target" colcon build --base-paths "$root/ament" \
-  --cmake-args -DMINI_DECISION_CARGO_PROFILE=dev -DBUILD_TESTING=OFF >"$work/colcon.log" 2>&1 \
+  --cmake-args -DMINI_DECISION_CARGO_PROFILE=release -DBUILD_TESTING=OFF >"$work/colcon.log" 2>&1 \
   || { tail -40 "$work/colcon.log"; exit 1; }
 set +euo pipefail # colcon's setup scripts are not written for strict mode
 # shellcheck disable=SC1091
