@@ -42,7 +42,7 @@ python3 -m py_compile "$work/install/mini_decision/share/mini_decision/launch/mi
 # Run from another directory: a policy named relative to models_dir is the
 # installed one, and a caller's -p still wins over the package's defaults.
 cd /
-ddqn=$("$root/target/debug/mini-decision" policy inspect "$root/models/ddqn.onnx" | sed -n '1s/^policy \([0-9a-f]*\) .*/\1/p')
+ddqn=$("$root/target/release/mini-decision" policy inspect "$root/models/ddqn.onnx" | sed -n '1s/^policy \([0-9a-f]*\) .*/\1/p')
 ROS_DOMAIN_ID=93 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST "$node" --ticks 2 --ros-args \
   -p policy_path:=ddqn.onnx -p tick_period_s:=0.05 -p "state_file:=$work/state.json" \
   >"$work/node.out" 2>"$work/node.log" || { cat "$work/node.log"; exit 1; }
