@@ -14,6 +14,7 @@
 //! - [`policy`]: what chooses the action (baselines, ONNX policies and their
 //!   export, the planner that plans on the simulator itself);
 //! - [`eval`]: whole episodes of a policy, scores, policy selection;
+//! - [`figure`]: figures as PNG (their font, the picture of a session);
 //! - [`learn`]: the training algorithms and training runs;
 //! - [`compare`]: the article's comparison (the sweep, aggregation, figures);
 //! - [`decision`]: the decision loop the node and replay share;
@@ -57,6 +58,8 @@ pub mod decision;
 pub mod env;
 #[cfg(feature = "full")]
 pub mod eval;
+#[cfg(feature = "full")]
+pub mod figure;
 pub mod files;
 #[cfg(feature = "full")]
 pub mod learn;

@@ -88,7 +88,9 @@ class MiniSocialEnv(gym.Env):
     ``effect_applied``, ``dominant_reduced``, ``death`` (the process that
     reached the limit, or None) and, on an episode's last step, ``episode``:
     ``reward``, ``steps``, ``physiological_wellbeing``, ``social_wellbeing``,
-    ``social_reward``, ``social_available``, ``wasted_actions``, ``end``.
+    ``social_reward``, ``social_available``, ``wasted_actions``,
+    ``changes_per_minute``, ``mean_behaviour_s``, ``median_behaviour_s``,
+    ``one_tick_behaviours`` (percent of behaviours), ``end``.
 
     Seeding: ``reset(seed=s)`` restarts the world's ChaCha8 stream from ``s``
     exactly as the Rust ``sim`` does; ``reset()`` continues it.

@@ -26,6 +26,10 @@ _EPISODE_KEYS = (
     "social_reward",
     "social_available",
     "wasted_actions",
+    "changes_per_minute",
+    "mean_behaviour_s",
+    "median_behaviour_s",
+    "one_tick_behaviours",
     "end",
 )
 _EPISODE_DTYPES = {"steps": np.int64, "end": object}

@@ -202,6 +202,10 @@ fn episode_dict<'py>(py: Python<'py>, e: &EpisodeSummary) -> PyResult<Bound<'py,
     d.set_item("social_reward", e.social_reward)?;
     d.set_item("social_available", e.social_available)?;
     d.set_item("wasted_actions", e.wasted_actions)?;
+    d.set_item("changes_per_minute", e.changes_per_minute)?;
+    d.set_item("mean_behaviour_s", e.mean_behaviour_s)?;
+    d.set_item("median_behaviour_s", e.median_behaviour_s)?;
+    d.set_item("one_tick_behaviours", e.one_tick_behaviours)?;
     d.set_item("end", e.end.to_string())?;
     Ok(d)
 }

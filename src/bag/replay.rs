@@ -6,6 +6,7 @@
 use super::background::BackgroundWriter;
 use super::{BagError, BagInputs, BagWriter};
 use crate::decision::{DecisionLoop, InputConfig, TickOutput};
+use crate::env::BehaviourSummary;
 use crate::model::Model;
 use crate::policy::Policy;
 use serde::Serialize;
@@ -34,6 +35,9 @@ pub struct ReplaySummary {
     pub inputs_rejected: u64,
     pub policy_faults: u64,
     pub actions: BTreeMap<String, u64>,
+    /// Behaviour over time: changes per minute, behaviour lengths, the
+    /// time share of each action.
+    pub behaviour: BehaviourSummary,
     pub mean_physiological_wellbeing: f64,
     pub social_wellbeing: f64,
     pub truncated: Option<String>,
@@ -76,6 +80,7 @@ pub fn replay_with_shadow(
     mut on_tick: impl FnMut(i64, &TickOutput) -> Result<(), BagError>,
 ) -> Result<ReplaySummary, BagError> {
     let mut lp = DecisionLoop::new(model, policy, inputs, None);
+    lp.set_tick_period(std::time::Duration::from_nanos(opts.tick_ns.max(1) as u64));
     // A recording continues from the state its file starts with; a replay
     // cut with --start begins mid-file, from scratch.
     if let (Some(saved), None) = (&bag.start_state, opts.start_s) {
@@ -184,6 +189,7 @@ pub fn replay_with_shadow(
     summary.inputs_rejected = lp.inputs.rejected.total();
     summary.policy_id = lp.policy_id().to_string();
     summary.shadow_agreement = lp.shadow_agreement();
+    summary.behaviour = lp.behaviours.summary();
     summary.mean_physiological_wellbeing = if summary.ticks > 0 {
         phys / summary.ticks as f64
     } else {

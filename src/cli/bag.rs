@@ -3,9 +3,14 @@
 use super::SimWorldArgs;
 use anyhow::{Context, Result};
 use clap::Args;
-use mini_decision::bag::replay::{ReplayOptions, output_bag, replay, replay_with_shadow};
-use mini_decision::bag::{BagWriter, InputTopics, read_inputs, synth};
-use mini_decision::model::{Model, ModelConfig};
+use mini_decision::bag::replay::{
+    ReplayOptions, ReplaySummary, output_bag, replay, replay_with_shadow,
+};
+use mini_decision::bag::{BagInputs, BagWriter, InputTopics, read_inputs, synth};
+use mini_decision::decision::{Input, action_of_code};
+use mini_decision::figure::{self, session, session::Session, session::TickPoint};
+use mini_decision::model::{Action, Model, ModelConfig};
+use mini_decision::msg::DecisionState;
 use mini_decision::policy::Policy;
 use mini_decision::policy::onnx::OnnxPolicy;
 use mini_decision::ros::params::NodeConfig;
@@ -109,6 +114,14 @@ pub struct ReplayArgs {
     /// Write the decisions as CSV (`tick,action`), for a later `--expect`.
     #[arg(long, value_name = "decisions.csv")]
     write_decisions: Option<PathBuf>,
+    /// Draw the session to this PNG: the needs over time on bands of the
+    /// behaviours that ran, and the light, user, touches and agenda events.
+    #[arg(long, value_name = "OUT.png")]
+    figure: Option<PathBuf>,
+    /// TrueType font for the figure (default: $MINI_DECISION_FONT, then the
+    /// embedded DejaVu Sans).
+    #[arg(long, value_name = "FILE", requires = "figure")]
+    font: Option<PathBuf>,
     #[command(flatten)]
     node: NodeParams,
 }
@@ -120,6 +133,65 @@ fn decisions_csv(actions: &[(u64, String)]) -> String {
         out.push_str(&format!("{tick},{a}\n"));
     }
     out
+}
+
+/// What the session figure needs of a tick.
+fn tick_point(s: &DecisionState) -> TickPoint {
+    TickPoint {
+        t_s: 0.0,
+        deficits: s.deficits,
+        action: action_of_code(s.action).unwrap_or(Action::Wait),
+        light: s.light,
+        user: s.user,
+    }
+}
+
+/// Draws `replay --figure`: the ticks, and the touches and agenda events
+/// among the bag's inputs over the same stretch.
+fn draw_session(
+    path: &Path,
+    args: &ReplayArgs,
+    bag: &BagInputs,
+    timeline: Vec<(i64, TickPoint)>,
+    summary: &ReplaySummary,
+) -> Result<()> {
+    let (Some(&(first, _)), Some(&(last, _))) = (timeline.first(), timeline.last()) else {
+        anyhow::bail!("{}: no ticks to draw", path.display());
+    };
+    let secs = |t: i64| (t - first) as f64 / 1e9;
+    let inputs = bag
+        .messages
+        .iter()
+        .filter(|m| m.log_ns >= first && m.log_ns <= last);
+    let (mut touches, mut agenda) = (Vec::new(), Vec::new());
+    for m in inputs {
+        match &m.input {
+            Some(Input::Touch(t)) if t.pressed => touches.push(secs(m.log_ns)),
+            Some(Input::Agenda(_)) => agenda.push(secs(m.log_ns)),
+            _ => {}
+        }
+    }
+    let name = args.bag.file_name().unwrap_or_default().to_string_lossy();
+    let b = &summary.behaviour;
+    let session = Session {
+        title: format!(
+            "{name}: {}, {:.0} min, {:.1} behaviour changes/min, {:.1} s mean behaviour",
+            summary.policy_id,
+            secs(last) / 60.0,
+            b.changes_per_minute,
+            b.mean_s
+        ),
+        ticks: timeline
+            .into_iter()
+            .map(|(t, p)| TickPoint { t_s: secs(t), ..p })
+            .collect(),
+        touches,
+        agenda,
+    };
+    figure::load_font(args.font.as_deref())?;
+    session::draw(path, &session)?;
+    eprintln!("session drawn to {}", path.display());
+    Ok(())
 }
 
 /// The first line where two decision lists differ.
@@ -171,6 +243,7 @@ pub fn replay_bag(args: &ReplayArgs) -> Result<()> {
     let shadow = load_other()?.map(|p| Box::new(p) as Box<dyn Policy>);
     let compare = load_other()?;
     let mut decided: Vec<(u64, String)> = Vec::new();
+    let mut timeline: Vec<(i64, TickPoint)> = Vec::new();
     let summary = replay_with_shadow(
         &bag,
         model.clone(),
@@ -180,6 +253,9 @@ pub fn replay_bag(args: &ReplayArgs) -> Result<()> {
         &opts,
         |t, tick| {
             decided.push((tick.state.tick, tick.state.action_name.clone()));
+            if args.figure.is_some() {
+                timeline.push((t, tick_point(&tick.state)));
+            }
             if let Some(w) = out.as_mut() {
                 if let Some(c) = &tick.command {
                     w.write(&cfg.topics.action, t, t, c)?;
@@ -191,6 +267,9 @@ pub fn replay_bag(args: &ReplayArgs) -> Result<()> {
     )?;
     if let Some(w) = out {
         w.finish()?;
+    }
+    if let Some(path) = &args.figure {
+        draw_session(path, args, &bag, timeline, &summary)?;
     }
     let csv = decisions_csv(&decided);
     if let Some(path) = &args.write_decisions {
@@ -235,6 +314,7 @@ pub fn replay_bag(args: &ReplayArgs) -> Result<()> {
                 summary.silences_skipped
             );
         }
+        println!("behaviour: {}", summary.behaviour.line());
         for (a, n) in &summary.actions {
             println!("  {a:<16} {n:>7}");
         }
@@ -264,6 +344,13 @@ pub fn replay_bag(args: &ReplayArgs) -> Result<()> {
             o.mean_physiological_wellbeing - summary.mean_physiological_wellbeing,
             o.social_wellbeing,
             o.social_wellbeing - summary.social_wellbeing
+        );
+        println!(
+            "  behaviour: {:.1} changes/min ({:+.1}), mean behaviour {:.1} s ({:+.1})",
+            o.behaviour.changes_per_minute,
+            o.behaviour.changes_per_minute - summary.behaviour.changes_per_minute,
+            o.behaviour.mean_s,
+            o.behaviour.mean_s - summary.behaviour.mean_s
         );
     }
     if let Some(path) = &args.expect {

@@ -225,7 +225,7 @@ fn aggregate(
 ) -> Result<()> {
     let table = sweep::aggregate_dir(sweep, out, args.partial, args.font.as_deref(), trained)?;
     println!(
-        "{}: table.md, results.json, fig5_reward.png, fig6_steps.png, fig7_physiological.png, fig8_social.png",
+        "{}: table.md, results.json, fig5_reward.png, fig6_steps.png, fig7_physiological.png, fig8_social.png, behaviour_changes.png",
         out.display()
     );
     print!("{table}");

@@ -60,6 +60,9 @@ pub struct SelectArgs {
     /// ...whose mean reward reaches this.
     #[arg(long, value_name = "R")]
     min_reward: Option<f64>,
+    /// ...that change behaviour at most this many times a minute.
+    #[arg(long, value_name = "N")]
+    max_changes_per_minute: Option<f64>,
     /// Copy the selected file here (byte for byte, through a rename).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -103,6 +106,7 @@ fn select(args: &SelectArgs) -> Result<()> {
         social_wellbeing: args.min_social,
         wasted_actions: args.max_wasted,
         reward: args.min_reward,
+        changes_per_minute: args.max_changes_per_minute,
     };
     let (scored, chosen) = select::select(candidates, &model, &sim, episodes, &floors);
     if args.json {
@@ -127,7 +131,7 @@ fn select(args: &SelectArgs) -> Result<()> {
         );
         for (i, (c, s)) in scored.iter().enumerate() {
             println!(
-                "{} survived {:>3}/{}  physiological {:>6.2}  social {:>6.2}  wasted {:>5.2}%  reward {:>8.2}  {}",
+                "{} survived {:>3}/{}  physiological {:>6.2}  social {:>6.2}  wasted {:>5.2}%  reward {:>8.2}  changes/min {:>5.1}  behaviour {:>4.1} s  {}",
                 if chosen == Some(i) { "*" } else { " " },
                 s.survived,
                 args.episodes,
@@ -135,13 +139,15 @@ fn select(args: &SelectArgs) -> Result<()> {
                 s.mean.social_wellbeing,
                 s.mean.wasted_actions,
                 s.mean.reward,
+                s.mean.changes_per_minute,
+                s.mean.mean_behaviour_s,
                 c.file.display()
             );
         }
     }
     let Some(chosen) = chosen else {
         anyhow::bail!(
-            "no candidate reaches the --min-survived / --min-physiological / --min-social / --max-wasted / --min-reward floors: nothing selected"
+            "no candidate reaches the --min-survived / --min-physiological / --min-social / --max-wasted / --min-reward / --max-changes-per-minute floors: nothing selected"
         );
     };
     let selected = &scored[chosen].0;

@@ -3,7 +3,10 @@
 use super::{ModelArgs, SimWorldArgs};
 use anyhow::{Result, ensure};
 use clap::{Args, ValueEnum};
-use mini_decision::env::{DEFAULT_MAX_STEPS, End, Env, EnvOptions, EpisodeSummary, MeanSummary};
+use mini_decision::env::{
+    BehaviourSummary, Behaviours, DEFAULT_MAX_STEPS, End, Env, EnvOptions, EpisodeSummary,
+    MeanSummary,
+};
 use mini_decision::eval::run_episodes;
 use mini_decision::policy::onnx::OnnxPolicy;
 use mini_decision::policy::{Baseline, Planner, PlannerConfig, Policy};
@@ -76,6 +79,8 @@ struct Report<'a> {
     survived: usize,
     episodes: &'a [EpisodeSummary],
     mean: MeanSummary,
+    /// All episodes' behaviours pooled: lengths, time share per action.
+    behaviour: BehaviourSummary,
 }
 
 pub fn run(args: &SimArgs) -> Result<()> {
@@ -125,15 +130,17 @@ pub fn run(args: &SimArgs) -> Result<()> {
     let start = Instant::now();
     let mut env = Env::new(model, sim, options);
     let json = args.json;
+    let mut pooled = Behaviours::new(env.model().config().step_seconds);
     let episodes = run_episodes(
         &mut env,
         policy.as_mut(),
         args.episodes,
         args.seed,
-        |i, e| {
+        |i, e, env| {
+            pooled.merge(env.behaviours());
             if !json {
                 println!(
-                    "episode {:>3}  seed {:<6} {:<14} steps {:>5}  physiological {:>6.2}  social {:>6.2} (reward {:>6.1})  wasted {:>5.2}%  reward {:>9.2}",
+                    "episode {:>3}  seed {:<6} {:<14} steps {:>5}  physiological {:>6.2}  social {:>6.2} (reward {:>6.1})  wasted {:>5.2}%  reward {:>9.2}  changes/min {:>5.1}",
                     i + 1,
                     args.seed.wrapping_add(u64::from(i)),
                     e.end.to_string(),
@@ -143,6 +150,7 @@ pub fn run(args: &SimArgs) -> Result<()> {
                     e.social_reward,
                     e.wasted_actions,
                     e.reward,
+                    e.changes_per_minute,
                 );
             }
         },
@@ -165,11 +173,13 @@ pub fn run(args: &SimArgs) -> Result<()> {
             survived,
             episodes: &episodes,
             mean,
+            behaviour: pooled.summary(),
         };
         println!("{}", serde_json::to_string(&report)?);
     } else {
+        let b = pooled.summary();
         println!(
-            "{} ({what}) over {} episodes: survived {}/{}  physiological {:.2}  social {:.2} (reward {:.1})  wasted {:.2}%  reward {:.2}  steps {:.1}",
+            "{} ({what}) over {} episodes: survived {}/{}  physiological {:.2}  social {:.2} (reward {:.1})  wasted {:.2}%  reward {:.2}  steps {:.1}\n  behaviour: {}",
             policy.name(),
             episodes.len(),
             survived,
@@ -180,6 +190,7 @@ pub fn run(args: &SimArgs) -> Result<()> {
             mean.wasted_actions,
             mean.reward,
             mean.steps,
+            b.line(),
         );
     }
     Ok(())

@@ -27,8 +27,8 @@ pub struct BaselineData {
     pub policy: String,
     pub seed: u64,
     pub survived: usize,
-    /// The five metrics per episode, in `metrics.csv`'s column order.
-    pub episodes: Vec<[f64; 5]>,
+    /// The metrics per episode, in [`Metric::ALL`]'s order.
+    pub episodes: Vec<[f64; Metric::COUNT]>,
     pub wall_s: f64,
 }
 
@@ -61,6 +61,13 @@ struct SimEpisode {
     physiological_wellbeing: f64,
     social_wellbeing: f64,
     social_reward: f64,
+    /// Absent from files older than the behaviour metrics: unknown.
+    #[serde(default = "unknown")]
+    changes_per_minute: f64,
+}
+
+fn unknown() -> f64 {
+    f64::NAN
 }
 
 /// The file name for a baseline (`always:wait` becomes `always-wait`).
@@ -141,6 +148,7 @@ pub fn read(sweep: &Sweep, file: &Path) -> Result<Option<BaselineData>> {
                     e.physiological_wellbeing,
                     e.social_wellbeing,
                     e.social_reward,
+                    e.changes_per_minute,
                 ]
             })
             .collect(),

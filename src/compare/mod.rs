@@ -31,15 +31,19 @@ pub enum Metric {
     Physiological,
     Social,
     SocialReward,
+    /// Behaviour changes per minute: what a person sees (not the article's).
+    Changes,
 }
 
 impl Metric {
-    pub const ALL: [Metric; 5] = [
+    pub const COUNT: usize = 6;
+    pub const ALL: [Metric; Self::COUNT] = [
         Metric::Reward,
         Metric::Steps,
         Metric::Physiological,
         Metric::Social,
         Metric::SocialReward,
+        Metric::Changes,
     ];
 
     /// The `metrics.csv` column, also the key in `results.json`.
@@ -50,6 +54,7 @@ impl Metric {
             Metric::Physiological => "physiological_wellbeing",
             Metric::Social => "social_wellbeing",
             Metric::SocialReward => "social_reward",
+            Metric::Changes => "changes_per_minute",
         }
     }
 
@@ -60,6 +65,7 @@ impl Metric {
             Metric::Physiological => "physiological well-being",
             Metric::Social => "social well-being",
             Metric::SocialReward => "social reward per episode",
+            Metric::Changes => "behaviour changes per minute",
         }
     }
 
@@ -72,7 +78,7 @@ impl Metric {
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunData {
     pub seed: u64,
-    pub episodes: Vec<[f64; 5]>,
+    pub episodes: Vec<[f64; Metric::COUNT]>,
     pub wall_s: f64,
 }
 
@@ -350,7 +356,7 @@ mod tests {
             seed,
             episodes: rewards
                 .iter()
-                .map(|r| [*r, 2.0 * r, 50.0, 90.0, 1.0])
+                .map(|r| [*r, 2.0 * r, 50.0, 90.0, 1.0, 10.0])
                 .collect(),
             wall_s,
         }

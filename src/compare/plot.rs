@@ -3,22 +3,18 @@
 //! sample standard deviation of the smoothed per-run curves; each baseline
 //! a dashed flat line at its mean over episodes.
 //!
-//! Text is drawn in DejaVu Sans, embedded in the binary (the `dejavu`
-//! crate), so figures need no system font; `--font` or `MINI_DECISION_FONT`
-//! picks another TrueType file.
+//! Text is drawn in the figures' font ([`crate::figure::load_font`]).
 
 use super::baselines::BaselineData;
 use super::{AlgoStats, Metric};
 use crate::learn::algo::Algo;
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Result, anyhow};
 use plotters::prelude::*;
-use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
+use std::path::Path;
 
-pub const FONT_ENV: &str = "MINI_DECISION_FONT";
-
-/// The four figures: file name, metric, the article's caption.
-pub const FIGURES: [(&str, Metric, &str); 4] = [
+/// The article's four figures (file name, metric, its caption), and ours
+/// of behaviour over time.
+pub const FIGURES: [(&str, Metric, &str); 5] = [
     (
         "fig5_reward.png",
         Metric::Reward,
@@ -35,47 +31,15 @@ pub const FIGURES: [(&str, Metric, &str); 4] = [
         Metric::Social,
         "Average social well-being per episode",
     ),
+    (
+        "behaviour_changes.png",
+        Metric::Changes,
+        "Behaviour changes per minute per episode",
+    ),
 ];
 
-/// The font the figures use: a file, or the embedded DejaVu Sans.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum FontSource {
-    Embedded,
-    File(PathBuf),
-}
-
-static FONT: OnceLock<FontSource> = OnceLock::new();
-
-/// Registers the figures' font (`explicit`, else `$MINI_DECISION_FONT`, else
-/// the embedded one); once per process.
-pub fn load_font(explicit: Option<&Path>) -> Result<&'static FontSource> {
-    if let Some(f) = FONT.get() {
-        return Ok(f);
-    }
-    let chosen = explicit
-        .map(Path::to_path_buf)
-        .or_else(|| std::env::var_os(FONT_ENV).map(PathBuf::from));
-    let (source, bytes): (FontSource, &'static [u8]) = match chosen {
-        Some(p) => {
-            if !p.is_file() {
-                bail!("font {} not found", p.display());
-            }
-            let bytes = std::fs::read(&p).with_context(|| format!("reading {}", p.display()))?;
-            // plotters keeps fonts for the life of the process.
-            (FontSource::File(p), Box::leak(bytes.into_boxed_slice()))
-        }
-        None => (FontSource::Embedded, dejavu::sans::regular()),
-    };
-    plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).map_err(|_| {
-        match &source {
-            FontSource::File(p) => anyhow!("{} is not a TrueType/OpenType font", p.display()),
-            FontSource::Embedded => anyhow!("the embedded font does not load"),
-        }
-    })?;
-    Ok(FONT.get_or_init(|| source))
-}
-
-/// Draws one figure for `metric` to `path`. [`load_font`] must have run.
+/// Draws one figure for `metric` to `path`. [`crate::figure::load_font`]
+/// must have run.
 pub fn figure(
     path: &Path,
     metric: Metric,

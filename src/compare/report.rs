@@ -87,18 +87,18 @@ impl Report<'_> {
         let planner = self.planner_reward();
         t.push_str(
             "| algorithm | runs | reward | steps | physiological well-being | social well-being \
-             | social reward | episodes to stabilise | wall time per run (s) |",
+             | social reward | changes / min | episodes to stabilise | wall time per run (s) |",
         );
         t.push_str(if planner.is_some() {
-            " reward / planner's |\n|---|---|---|---|---|---|---|---|---|---|\n"
+            " reward / planner's |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
         } else {
-            "\n|---|---|---|---|---|---|---|---|---|\n"
+            "\n|---|---|---|---|---|---|---|---|---|---|\n"
         });
         for (algo, st) in &self.stats {
             let cell = |m: Metric, digits: usize| pm(st.last10(m), digits);
             let _ = write!(
                 t,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 algo.name(),
                 st.runs,
                 cell(Metric::Reward, 1),
@@ -106,6 +106,7 @@ impl Report<'_> {
                 cell(Metric::Physiological, 2),
                 cell(Metric::Social, 2),
                 cell(Metric::SocialReward, 1),
+                cell(Metric::Changes, 1),
                 st.episodes_to_stabilise
                     .map_or_else(|| "-".to_string(), |e| e.to_string()),
                 pm(st.wall_s, 1),
@@ -120,7 +121,7 @@ impl Report<'_> {
         for (algo, why) in &self.left_out {
             let _ = writeln!(
                 t,
-                "| {} | left out: {} | | | | | | | |",
+                "| {} | left out: {} | | | | | | | | |",
                 algo.name(),
                 why.replace('|', "/")
             );
@@ -131,7 +132,8 @@ impl Report<'_> {
         let _ = write!(
             t,
             "\nCommand: `{}`\n\n{}\n\nFigures: fig5_reward.png, fig6_steps.png, \
-             fig7_physiological.png, fig8_social.png ({SMOOTHING}; band: {BAND}).\n",
+             fig7_physiological.png, fig8_social.png, behaviour_changes.png ({SMOOTHING}; \
+             band: {BAND}).\n",
             self.command(),
             self.time_line()
         );
@@ -145,13 +147,13 @@ impl Report<'_> {
             "\nBaselines (no learning; `sim --baseline NAME --seed 0` over as many episodes, \
              seeds 0, 1, ...): mean ± sample standard deviation over episodes.\n\n\
              | baseline | episodes | reward | steps | physiological well-being | social well-being \
-             | social reward | survived | wall time (s) |\n|---|---|---|---|---|---|---|---|---|\n",
+             | social reward | changes / min | survived | wall time (s) |\n|---|---|---|---|---|---|---|---|---|---|\n",
         );
         for b in &self.baselines {
             let cell = |m: Metric, digits: usize| pm(b.stats(m), digits);
             let _ = writeln!(
                 t,
-                "| {} | {} | {} | {} | {} | {} | {} | {}/{} | {:.1} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {}/{} | {:.1} |",
                 b.name,
                 b.episodes.len(),
                 cell(Metric::Reward, 1),
@@ -159,6 +161,7 @@ impl Report<'_> {
                 cell(Metric::Physiological, 2),
                 cell(Metric::Social, 2),
                 cell(Metric::SocialReward, 1),
+                cell(Metric::Changes, 1),
                 b.survived,
                 b.episodes.len(),
                 b.wall_s,
@@ -246,7 +249,7 @@ impl Report<'_> {
 
     /// Writes `table.md`, `results.json` and the four figures into `out`.
     pub fn write(&self, font: Option<&Path>) -> Result<()> {
-        plot::load_font(font)?;
+        crate::figure::load_font(font)?;
         write_atomic(&self.out.join("table.md"), self.table_md().as_bytes())?;
         write_atomic(
             &self.out.join("results.json"),
@@ -254,6 +257,17 @@ impl Report<'_> {
         )?;
         let algos: Vec<(Algo, &AlgoStats)> = self.stats.iter().map(|(a, s)| (*a, s)).collect();
         for (file, metric, caption) in FIGURES {
+            // Runs recorded before a metric existed leave it out.
+            let unknown = algos
+                .iter()
+                .any(|(_, s)| s.curve(metric).mean.iter().any(|v| !v.is_finite()))
+                || self
+                    .baselines
+                    .iter()
+                    .any(|b| !b.stats(metric).mean.is_finite());
+            if unknown {
+                continue;
+            }
             plot::figure(
                 &self.out.join(file),
                 metric,
@@ -267,8 +281,11 @@ impl Report<'_> {
 }
 
 /// `mean +- std`, or the mean alone where a single run has no spread.
+/// Mean ± sd; `-` for a metric the files did not record.
 fn pm(m: MeanStd, digits: usize) -> String {
-    if m.std.is_finite() {
+    if !m.mean.is_finite() {
+        "-".to_string()
+    } else if m.std.is_finite() {
         format!("{:.*} ± {:.*}", digits, m.mean, digits, m.std)
     } else {
         format!("{:.*}", digits, m.mean)

@@ -3,7 +3,7 @@
 //! run directory is read back and checked against the sweep, so a missing,
 //! half-written or mismatched run is named rather than averaged.
 
-use super::RunData;
+use super::{Metric, RunData};
 use crate::files::write_atomic;
 use crate::learn::algo::Algo;
 use crate::learn::hyper::Hyper;
@@ -372,7 +372,7 @@ fn read_run(sweep: &Sweep, spec: &RunSpec) -> Result<RunData> {
 }
 
 /// The four metrics and the social reward of each row of `metrics.csv`.
-pub fn parse_metrics(csv: &str) -> Result<Vec<[f64; 5]>> {
+pub fn parse_metrics(csv: &str) -> Result<Vec<[f64; Metric::COUNT]>> {
     Ok(metrics_csv::read(csv)?
         .iter()
         .map(metrics_csv::MetricsRow::comparison_metrics)

@@ -15,7 +15,7 @@ pub mod persist;
 pub use inputs::{Input, InputConfig, Inputs, QueuedEvent, Rejected, Rejection};
 pub use persist::{InvalidState, SavedState, StateFileError};
 
-use crate::env::social_wellbeing;
+use crate::env::{Behaviours, social_wellbeing};
 use crate::model::{Action, Derived, Model, Observation, Process, State};
 use crate::msg;
 use crate::policy::{Heuristic, Policy, Situation};
@@ -89,6 +89,8 @@ pub struct DecisionLoop {
     commanded: Option<(Action, Option<String>)>,
     tick: u64,
     pub counters: Counters,
+    /// The actions decided, as behaviours (since the loop started).
+    pub behaviours: Behaviours,
     social_earned: f64,
     social_available: f64,
 }
@@ -103,6 +105,7 @@ impl DecisionLoop {
     ) -> Self {
         let state = model.ideal_state();
         let derived = model.derive(&state);
+        let behaviours = Behaviours::new(model.config().step_seconds);
         DecisionLoop {
             heuristic: Heuristic::new(&model),
             model,
@@ -118,6 +121,7 @@ impl DecisionLoop {
             commanded: None,
             tick: 0,
             counters: Counters::default(),
+            behaviours,
             social_earned: 0.0,
             social_available: 0.0,
         }
@@ -161,6 +165,12 @@ impl DecisionLoop {
 
     pub fn set_deadline(&mut self, deadline: Option<Duration>) {
         self.deadline = deadline;
+    }
+
+    /// The time between two ticks, which behaviours are measured in (the
+    /// model's step until told): starts the count of behaviours afresh.
+    pub fn set_tick_period(&mut self, period: Duration) {
+        self.behaviours = Behaviours::new(period.as_secs_f64());
     }
 
     /// The next tick sends its command even when the action is unchanged
@@ -227,6 +237,7 @@ impl DecisionLoop {
             a
         });
         self.action = Some(action);
+        self.behaviours.record(action);
         self.tick += 1;
         self.counters.ticks += 1;
         let policy_id = if fallback {

@@ -1,6 +1,8 @@
-//! The article's four per-episode metrics (section IV-D).
+//! The article's four per-episode metrics (section IV-D), and behaviour
+//! over time beside them.
 
-use crate::model::{Process, Transition};
+use super::behaviour::Behaviours;
+use crate::model::{Action, Process, Transition};
 use serde::{Serialize, Serializer};
 use std::fmt;
 
@@ -29,7 +31,7 @@ impl Serialize for End {
 }
 
 /// Running sums over an episode's steps.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct EpisodeStats {
     pub reward: f64,
     pub steps: u32,
@@ -37,10 +39,25 @@ pub struct EpisodeStats {
     pub social_reward: f64,
     pub social_available: f64,
     pub wasted: u32,
+    pub behaviours: Behaviours,
 }
 
 impl EpisodeStats {
-    pub fn record(&mut self, t: &Transition) {
+    /// `tick_s`: the seconds a step stands for.
+    pub fn new(tick_s: f64) -> Self {
+        EpisodeStats {
+            reward: 0.0,
+            steps: 0,
+            phys_wb_sum: 0.0,
+            social_reward: 0.0,
+            social_available: 0.0,
+            wasted: 0,
+            behaviours: Behaviours::new(tick_s),
+        }
+    }
+
+    pub fn record(&mut self, action: Action, t: &Transition) {
+        self.behaviours.record(action);
         self.wasted += u32::from(t.wasted);
         self.reward += t.reward;
         self.steps += 1;
@@ -50,6 +67,7 @@ impl EpisodeStats {
     }
 
     pub fn summary(&self, death: Option<Process>) -> EpisodeSummary {
+        let b = self.behaviours.summary();
         EpisodeSummary {
             reward: self.reward,
             steps: self.steps,
@@ -66,6 +84,10 @@ impl EpisodeStats {
             } else {
                 100.0 * f64::from(self.wasted) / f64::from(self.steps)
             },
+            changes_per_minute: b.changes_per_minute,
+            mean_behaviour_s: b.mean_s,
+            median_behaviour_s: b.median_s,
+            one_tick_behaviours: 100.0 * b.one_tick_share,
             end: death.map_or(End::Survived, End::Deficit),
         }
     }
@@ -98,6 +120,12 @@ pub struct EpisodeSummary {
     /// Percent of the steps whose action could do nothing (needs unmet, or
     /// an agenda action without its event).
     pub wasted_actions: f64,
+    /// Behaviour over time ([`Behaviours`]): how often the action changed,
+    /// how long a behaviour lasted, the percent that lasted one step.
+    pub changes_per_minute: f64,
+    pub mean_behaviour_s: f64,
+    pub median_behaviour_s: f64,
+    pub one_tick_behaviours: f64,
     pub end: End,
 }
 
@@ -110,6 +138,10 @@ pub struct MeanSummary {
     pub social_wellbeing: f64,
     pub social_reward: f64,
     pub wasted_actions: f64,
+    pub changes_per_minute: f64,
+    pub mean_behaviour_s: f64,
+    pub median_behaviour_s: f64,
+    pub one_tick_behaviours: f64,
 }
 
 impl MeanSummary {
@@ -127,6 +159,10 @@ impl MeanSummary {
             social_wellbeing: mean(|e| e.social_wellbeing),
             social_reward: mean(|e| e.social_reward),
             wasted_actions: mean(|e| e.wasted_actions),
+            changes_per_minute: mean(|e| e.changes_per_minute),
+            mean_behaviour_s: mean(|e| e.mean_behaviour_s),
+            median_behaviour_s: mean(|e| e.median_behaviour_s),
+            one_tick_behaviours: mean(|e| e.one_tick_behaviours),
         })
     }
 }

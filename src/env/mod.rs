@@ -1,9 +1,11 @@
 //! The virtual environment: the model stepped against the simulated world,
 //! with a Gymnasium-style `reset(seed)` / `step(action)` API.
 
+mod behaviour;
 mod metrics;
 mod vector;
 
+pub use behaviour::{BehaviourSummary, Behaviours};
 pub use metrics::{End, EpisodeStats, EpisodeSummary, MeanSummary, social_wellbeing};
 pub use vector::{VecEnv, VecStep};
 
@@ -82,13 +84,14 @@ impl Env {
     pub fn new(model: Arc<Model>, sim: SimConfig, options: EnvOptions) -> Self {
         let state = model.ideal_state();
         let derived = model.derive(&state);
+        let stats = EpisodeStats::new(model.config().step_seconds);
         Env {
             world: SimWorld::new(sim, 0),
             model,
             options,
             state,
             derived,
-            stats: EpisodeStats::default(),
+            stats,
             steps: 0,
             over: true,
         }
@@ -104,7 +107,7 @@ impl Env {
     pub fn reset(&mut self, seed: Option<u64>) -> Observation {
         self.state = self.world.reset(&self.model, self.options.init, seed);
         self.derived = self.model.derive(&self.state);
-        self.stats = EpisodeStats::default();
+        self.stats = EpisodeStats::new(self.model.config().step_seconds);
         self.steps = 0;
         self.over = false;
         self.observation()
@@ -117,6 +120,11 @@ impl Env {
         self.reset(seed)
     }
 
+    /// The behaviours of the episode so far (or of the one just ended).
+    pub fn behaviours(&self) -> &Behaviours {
+        &self.stats.behaviours
+    }
+
     pub fn step(&mut self, action: Action) -> Result<Step, EnvError> {
         if self.over {
             return Err(EnvError::EpisodeOver);
@@ -124,7 +132,7 @@ impl Env {
         let perception = self.world.perceive(&self.model, &self.state, action);
         let t = (self.model).step(&mut self.state, &mut self.derived, action, &perception);
         self.steps += 1;
-        self.stats.record(&t);
+        self.stats.record(action, &t);
         let terminated = t.death.is_some();
         let truncated = !terminated && self.steps >= self.options.max_steps;
         self.over = terminated || truncated;

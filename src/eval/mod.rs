@@ -9,13 +9,14 @@ use crate::model::Action;
 use crate::policy::{Policy, Situation};
 
 /// Runs `episodes` episodes; episode `i` is reset with seed `seed + i`, so
-/// any one of them can be rerun alone.
+/// any one of them can be rerun alone. `on_episode` sees each episode's
+/// summary and the environment it ended in (its behaviours, for one).
 pub fn run_episodes<P: Policy + ?Sized>(
     env: &mut Env,
     policy: &mut P,
     episodes: u32,
     seed: u64,
-    mut on_episode: impl FnMut(u32, &EpisodeSummary),
+    mut on_episode: impl FnMut(u32, &EpisodeSummary, &Env),
 ) -> Vec<EpisodeSummary> {
     let mut out = Vec::with_capacity(episodes as usize);
     for i in 0..episodes {
@@ -40,7 +41,7 @@ pub fn run_episodes<P: Policy + ?Sized>(
                 break summary;
             }
         };
-        on_episode(i, &summary);
+        on_episode(i, &summary, env);
         out.push(summary);
     }
     out
@@ -75,6 +76,9 @@ pub struct Floors {
     /// Percent of the steps with a wasted action, at most.
     pub wasted_actions: Option<f64>,
     pub reward: Option<f64>,
+    /// Behaviour changes a minute, at most: what a person sees as
+    /// twitching.
+    pub changes_per_minute: Option<f64>,
 }
 
 impl Floors {
@@ -87,6 +91,9 @@ impl Floors {
                 .wasted_actions
                 .is_none_or(|w| s.mean.wasted_actions <= w)
             && at_least(self.reward, s.mean.reward)
+            && self
+                .changes_per_minute
+                .is_none_or(|c| s.mean.changes_per_minute <= c)
     }
 }
 
@@ -146,6 +153,10 @@ mod tests {
             social_reward: 0.0,
             social_available: 0.0,
             wasted_actions: wasted,
+            changes_per_minute: 0.0,
+            mean_behaviour_s: 0.0,
+            median_behaviour_s: 0.0,
+            one_tick_behaviours: 0.0,
             end,
         }
     }
@@ -227,5 +238,16 @@ mod tests {
         };
         assert_eq!(best(&[wasteful], &at_most(2.0)), Some(0));
         assert_eq!(best(&[wasteful], &at_most(1.0)), None);
+        let twitchy = Score::of(&[EpisodeSummary {
+            changes_per_minute: 30.0,
+            ..episode(900.0, s, 99.0, 0.0)
+        }])
+        .unwrap();
+        let calm = |c| Floors {
+            changes_per_minute: Some(c),
+            ..Floors::default()
+        };
+        assert_eq!(best(&[twitchy], &calm(30.0)), Some(0));
+        assert_eq!(best(&[twitchy], &calm(20.0)), None);
     }
 }

@@ -60,7 +60,7 @@ pub fn select(
                 &mut c.policy,
                 episodes.count,
                 episodes.seed,
-                |_, _| {},
+                |_, _, _| {},
             );
             let score = Score::of(&played).expect("at least one episode");
             (c, score)

@@ -16,9 +16,17 @@ pub struct MetricsRow {
     pub physiological_wellbeing: f64,
     pub social_wellbeing: f64,
     pub social_reward: f64,
+    /// Behaviour changes per minute (`NaN` in files written before it was
+    /// recorded: they lack the column).
+    #[serde(default = "unknown")]
+    pub changes_per_minute: f64,
     /// Environment steps since training began.
     pub env_steps: u64,
     pub wall_s: f64,
+}
+
+fn unknown() -> f64 {
+    f64::NAN
 }
 
 impl MetricsRow {
@@ -36,23 +44,30 @@ impl MetricsRow {
             env_steps: r.env_steps,
             // Milliseconds are plenty, and keep the file short.
             wall_s: (r.wall_s * 1000.0).round() / 1000.0,
+            // As wall_s: a thousandth is plenty.
+            changes_per_minute: (m.changes_per_minute * 1000.0).round() / 1000.0,
         })
     }
 
-    /// The four metrics and the social reward, the comparison's inputs.
-    pub fn comparison_metrics(&self) -> [f64; 5] {
+    /// The four metrics, the social reward and the behaviour changes per
+    /// minute: the comparison's inputs, in its order.
+    pub fn comparison_metrics(&self) -> [f64; 6] {
         [
             self.reward,
             self.steps as f64,
             self.physiological_wellbeing,
             self.social_wellbeing,
             self.social_reward,
+            self.changes_per_minute,
         ]
     }
 }
 
 /// The header line, as the writer puts it.
-pub const HEADER: &str =
+pub const HEADER: &str = "episode,reward,steps,physiological_wellbeing,social_wellbeing,social_reward,changes_per_minute,env_steps,wall_s";
+
+/// The header of files written before the behaviour metrics; still read.
+const HEADER_BEFORE_BEHAVIOUR: &str =
     "episode,reward,steps,physiological_wellbeing,social_wellbeing,social_reward,env_steps,wall_s";
 
 /// Writes rows, flushing each: a run cut short keeps every episode it ended.
@@ -90,7 +105,8 @@ pub fn read(text: &str) -> Result<Vec<MetricsRow>> {
         .has_headers(true)
         .from_reader(text.as_bytes());
     let header = csv.headers()?.iter().collect::<Vec<_>>().join(",");
-    if header != HEADER {
+    let recorded = header == HEADER;
+    if !recorded && header != HEADER_BEFORE_BEHAVIOUR {
         bail!("header is `{header}`, expected `{HEADER}`");
     }
     let mut rows = Vec::new();
@@ -103,6 +119,11 @@ pub fn read(text: &str) -> Result<Vec<MetricsRow>> {
             row.social_wellbeing,
             row.social_reward,
             row.wall_s,
+            if recorded {
+                row.changes_per_minute
+            } else {
+                0.0
+            },
         ];
         if let Some(v) = values.iter().find(|v| !v.is_finite()) {
             bail!("line {line}: {v} is not finite");
@@ -129,6 +150,7 @@ mod tests {
             social_reward: 0.25,
             env_steps: 300 * episode as u64,
             wall_s: 0.125,
+            changes_per_minute: 12.5,
         }
     }
 
@@ -143,16 +165,27 @@ mod tests {
     }
 
     #[test]
+    fn files_from_before_the_behaviour_column_still_read() {
+        let rows = read(&format!(
+            "{HEADER_BEFORE_BEHAVIOUR}\n1,1.5,300,97.25,99.5,0.25,300,0.125\n"
+        ))
+        .unwrap();
+        assert!(rows[0].changes_per_minute.is_nan());
+        assert_eq!(rows[0].reward, 1.5);
+    }
+
+    #[test]
     fn bad_files_name_the_line() {
         let cases = [
             ("episode,reward\n1,2\n", "header is"),
             (
-                &format!("{HEADER}\n2,1,1,1,1,1,1,1\n"),
+                &format!("{HEADER}\n2,1,1,1,1,1,1,1,1\n"),
                 "line 2 is episode 2, expected 1",
             ),
-            (&format!("{HEADER}\n1,NaN,1,1,1,1,1,1\n"), "not finite"),
-            (&format!("{HEADER}\n1,x,1,1,1,1,1,1\n"), "line 2"),
+            (&format!("{HEADER}\n1,NaN,1,1,1,1,1,1,1\n"), "not finite"),
+            (&format!("{HEADER}\n1,x,1,1,1,1,1,1,1\n"), "line 2"),
             (&format!("{HEADER}\n1,1,1,1\n"), "line 2"),
+            (&format!("{HEADER}\n1,1,1,1,1,1,inf,1,1\n"), "not finite"),
         ];
         for (text, want) in cases {
             let err = format!("{:#}", read(text).unwrap_err());

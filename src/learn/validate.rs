@@ -55,7 +55,7 @@ impl Validator {
             &mut policy,
             self.plan.episodes,
             self.plan.seed,
-            |_, _| {},
+            |_, _, _| {},
         );
         let score = Score::of(&played).expect("validation plays at least one episode");
         let probes = probes_expected(&mut policy, self.env.model());
@@ -107,6 +107,10 @@ mod tests {
                     social_wellbeing: 100.0,
                     social_reward: 0.0,
                     wasted_actions: 0.0,
+                    changes_per_minute: 0.0,
+                    mean_behaviour_s: 0.0,
+                    median_behaviour_s: 0.0,
+                    one_tick_behaviours: 0.0,
                 },
             },
             probes,

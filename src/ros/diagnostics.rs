@@ -84,6 +84,8 @@ pub fn diagnostics(
         value: v,
     };
     let r = &lp.inputs.rejected;
+    let b = lp.behaviours.summary();
+    let running_s = lp.behaviours.running().map_or(0.0, |(_, s)| s);
     let mut message = match (s.face_stale, s.light_stale, tick.fault.is_some()) {
         (false, false, false) => "deciding".to_string(),
         (face, light, fault) => format!(
@@ -106,6 +108,12 @@ pub fn diagnostics(
             values: vec![
                 kv("tick", s.tick.to_string()),
                 kv("action", s.action_name.clone()),
+                // Behaviour over time since the node started (or restored).
+                kv("behaviour_running_s", format!("{running_s:.1}")),
+                kv("changes_per_minute", format!("{:.1}", b.changes_per_minute)),
+                kv("behaviour_mean_s", format!("{:.1}", b.mean_s)),
+                kv("behaviour_median_s", format!("{:.1}", b.median_s)),
+                kv("one_tick_behaviours", format!("{:.3}", b.one_tick_share)),
                 kv("active_policy", lp.policy_id().to_string()),
                 kv("shadow_policy", lp.shadow_id().unwrap_or("").to_string()),
                 kv(

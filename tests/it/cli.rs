@@ -42,6 +42,10 @@ fn json_output_has_the_documented_keys() {
         "social_wellbeing",
         "social_reward",
         "wasted_actions",
+        "changes_per_minute",
+        "mean_behaviour_s",
+        "median_behaviour_s",
+        "one_tick_behaviours",
     ];
     let episodes = v["episodes"].as_array().unwrap();
     assert_eq!(episodes.len(), 3);
@@ -69,6 +73,24 @@ fn json_output_has_the_documented_keys() {
         .sum::<f64>()
         / 3.0;
     assert!((mean["steps"].as_f64().unwrap() - steps).abs() < 1e-9);
+    // The episodes' behaviours pooled: as many as the episodes' mean
+    // behaviour lengths say, and the time shared out among the actions.
+    let b = &v["behaviour"];
+    let behaviours: f64 = episodes
+        .iter()
+        .map(|e| e["steps"].as_f64().unwrap() * 0.5 / e["mean_behaviour_s"].as_f64().unwrap())
+        .sum();
+    assert!(
+        (b["behaviours"].as_f64().unwrap() - behaviours).abs() < 1e-6,
+        "{b}"
+    );
+    let share: f64 = b["time_share"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|s| s.as_f64().unwrap())
+        .sum();
+    assert!((share - 1.0).abs() < 1e-9, "{b}");
     // What produced them, so a file of it can be checked (compare's baselines).
     assert_eq!(v["seed"], 4);
     assert_eq!(v["max_steps"], 200);
@@ -133,7 +155,8 @@ fn human_output_has_a_line_per_episode_and_a_summary() {
     assert!(o.status.success());
     let out = String::from_utf8(o.stdout).unwrap();
     let lines: Vec<_> = out.lines().collect();
-    assert_eq!(lines.len(), 5, "{out}");
+    assert_eq!(lines.len(), 6, "{out}");
+    assert!(lines[5].starts_with("  behaviour: "), "{out}");
     assert!(lines[..4].iter().all(|l| l.starts_with("episode")));
     let shipped = mini_decision::policy::onnx::OnnxPolicy::shipped().unwrap();
     assert!(
@@ -283,6 +306,54 @@ fn replay_expect_guards_the_golden_decisions_and_compare_reports_disagreement() 
     let agree = v["shadow_agreement"].as_f64().unwrap();
     assert!(agree < 1.0, "{agree}");
     assert!(!v["disagreements"].as_array().unwrap().is_empty());
+}
+
+#[test]
+fn replay_measures_behaviour_over_time_and_draws_the_session() {
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data");
+    let bag = format!("{data}/session-2min-seed3.mcap");
+    let golden =
+        std::fs::read_to_string(format!("{data}/session-2min-seed3.decisions.csv")).unwrap();
+    let png = std::env::temp_dir().join(format!("mini-session-{}.png", std::process::id()));
+    let o = run(&["replay", &bag, "--json", "--figure", png.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // The changes counted from the golden decisions, tick by tick.
+    let actions: Vec<&str> = golden
+        .lines()
+        .skip(1)
+        .map(|l| l.split_once(',').unwrap().1)
+        .collect();
+    let changes = actions.windows(2).filter(|w| w[0] != w[1]).count();
+    let b = &v["behaviour"];
+    assert_eq!(b["changes"], changes as u64);
+    assert_eq!(b["behaviours"], changes as u64 + 1);
+    let minutes = actions.len() as f64 * 0.5 / 60.0;
+    let rate = b["changes_per_minute"].as_f64().unwrap();
+    assert!((rate - changes as f64 / minutes).abs() < 1e-9, "{rate}");
+    let mean_s = b["mean_s"].as_f64().unwrap();
+    assert!((mean_s - 60.0 * minutes / (changes as f64 + 1.0)).abs() < 1e-9);
+    let shares: f64 = b["time_share"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|s| s.as_f64().unwrap())
+        .sum();
+    assert!((shares - 1.0).abs() < 1e-9, "{shares}");
+    let (w, h, colours) = crate::png_check(&png);
+    assert_eq!((w, h), (1500, 900));
+    assert!(colours > 20, "{colours} colours");
+    std::fs::remove_file(&png).ok();
+    // A figure of nothing is an error, not an empty picture.
+    let o = run(&[
+        "replay",
+        &bag,
+        "--start",
+        "1000",
+        "--figure",
+        png.to_str().unwrap(),
+    ]);
+    assert_clean_failure(&o, "no ticks to draw");
 }
 
 #[test]

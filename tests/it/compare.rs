@@ -64,6 +64,7 @@ fn write_run(sweep: &Sweep, out: &Path, algo: Algo, seed: u64, rewards: &[f64], 
             social_reward: r / 10.0,
             env_steps: episode as u64 * 100,
             wall_s: wall_s * episode as f64 / rewards.len() as f64,
+            changes_per_minute: 100.0 - r,
         })
         .unwrap();
     }
@@ -118,7 +119,8 @@ fn write_baseline(sweep: &Sweep, out: &Path, name: &str, rewards: &[f64], max_st
         .map(|r| {
             serde_json::json!({
                 "reward": r, "steps": 3000, "physiological_wellbeing": 90.0 + r / 10.0,
-                "social_wellbeing": 100.0, "social_reward": 5.0, "end": "survived"
+                "social_wellbeing": 100.0, "social_reward": 5.0, "changes_per_minute": 20.0,
+                "end": "survived"
             })
         })
         .collect();
@@ -198,6 +200,9 @@ fn aggregate_only_gives_hand_checked_numbers() {
         .find("| dqn | 2 | 12.5 ± 7.1 | 25.0 ± 14.1")
         .expect(&table);
     let ddqn_row = table.find("| ddqn | 2 | 6.0 ± 2.8 |").expect(&table);
+    // Changes per minute, 100 - reward here, over the same last episodes.
+    let dqn_line = table.lines().find(|l| l.starts_with("| dqn |")).unwrap();
+    assert!(dqn_line.contains("| 87.5 ± 7.1 |"), "{dqn_line}");
     assert!(dqn_row < ddqn_row);
     assert!(
         table.contains("--algos dqn,ddqn --runs 2 --episodes 12"),
@@ -209,6 +214,7 @@ fn aggregate_only_gives_hand_checked_numbers() {
         "fig6_steps.png",
         "fig7_physiological.png",
         "fig8_social.png",
+        "behaviour_changes.png",
     ] {
         assert!(dir.join(f).is_file(), "{f}");
     }
@@ -256,6 +262,10 @@ fn baselines_are_summarised_over_episodes_and_checked_against_the_sweep() {
         "{table}"
     );
     assert!(table.contains("| heuristic | 12 | 16.0 ± 0.0 |"), "{table}");
+    assert!(
+        table.contains("| 5.0 ± 0.0 | 20.0 ± 0.0 | 12/12 |"),
+        "{table}"
+    );
 
     // A baseline of another sweep (other max_steps), or half written, is
     // named and nothing is aggregated.
@@ -427,17 +437,6 @@ fn aggregate_only_needs_a_sweep_file() {
 
 /// PNG size from its header, and the number of distinct colours: a figure
 /// with lines, bands and text has many.
-fn png_check(path: &Path) -> (u32, u32, usize) {
-    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
-    let mut reader = decoder.read_info().unwrap();
-    let mut buf = vec![0; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut buf).unwrap();
-    let bytes = &buf[..info.buffer_size()];
-    let px = info.color_type.samples();
-    let colours: std::collections::HashSet<&[u8]> = bytes.chunks(px).collect();
-    (info.width, info.height, colours.len())
-}
-
 fn metrics_without_wall(dir: &Path) -> String {
     std::fs::read_to_string(dir.join("metrics.csv"))
         .unwrap()
@@ -499,8 +498,9 @@ fn reduced_compare_end_to_end_resumes_and_is_independent_of_jobs() {
         "fig6_steps.png",
         "fig7_physiological.png",
         "fig8_social.png",
+        "behaviour_changes.png",
     ] {
-        let (w, h, colours) = png_check(&out.join(f));
+        let (w, h, colours) = crate::png_check(&out.join(f));
         assert_eq!((w, h), (1100, 700), "{f}");
         assert!(colours > 20, "{f}: {colours} colours");
     }

@@ -179,7 +179,7 @@ fn same_seed_same_trajectory() {
     let run = |seed| {
         let mut e = env(3000, Init::Random);
         let mut p = RandomPolicy::new(seed);
-        run_episodes(&mut e, &mut p, 3, seed, |_, _| {})
+        run_episodes(&mut e, &mut p, 3, seed, |_, _, _| {})
     };
     assert_eq!(run(11), run(11));
     assert_ne!(run(11), run(12));
@@ -190,16 +190,16 @@ fn heuristic_survives_where_random_and_wait_die() {
     let model = Arc::new(Model::default());
     let mut e = Env::new(model.clone(), SimConfig::default(), EnvOptions::default());
     let mut h = Heuristic::new(&model);
-    let episodes = run_episodes(&mut e, &mut h, 10, 100, |_, _| {});
+    let episodes = run_episodes(&mut e, &mut h, 10, 100, |_, _, _| {});
     let survived = episodes.iter().filter(|s| s.end == End::Survived).count();
     assert!(survived >= 9, "heuristic survived {survived}/10");
     assert!(episodes.iter().all(|s| s.physiological_wellbeing > 90.0));
 
     let mut r = RandomPolicy::new(5);
-    let random = run_episodes(&mut e, &mut r, 10, 100, |_, _| {});
+    let random = run_episodes(&mut e, &mut r, 10, 100, |_, _, _| {});
     assert!(random.iter().all(|s| s.end != End::Survived));
     let mut w = Always::new(Action::Wait);
-    let wait = run_episodes(&mut e, &mut w, 3, 100, |_, _| {});
+    let wait = run_episodes(&mut e, &mut w, 3, 100, |_, _, _| {});
     assert!(wait.iter().all(|s| s.end != End::Survived));
 }
 

@@ -71,6 +71,10 @@ fn step_record(action: Action, s: &Step) -> String {
             "social_reward": e.social_reward,
             "social_available": e.social_available,
             "wasted_actions": e.wasted_actions,
+            "changes_per_minute": e.changes_per_minute,
+            "mean_behaviour_s": e.mean_behaviour_s,
+            "median_behaviour_s": e.median_behaviour_s,
+            "one_tick_behaviours": e.one_tick_behaviours,
             "end": e.end.to_string(),
         })
     });

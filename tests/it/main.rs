@@ -31,3 +31,16 @@ mod select;
 mod soak;
 mod sweep;
 mod train_cli;
+
+/// A PNG file's width, height and number of distinct colours (a blank or
+/// one-colour image has one).
+pub fn png_check(path: &std::path::Path) -> (u32, u32, usize) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let bytes = &buf[..info.buffer_size()];
+    let px = info.color_type.samples();
+    let colours: std::collections::HashSet<&[u8]> = bytes.chunks(px).collect();
+    (info.width, info.height, colours.len())
+}

@@ -17,7 +17,7 @@ fn env(max_steps: u32) -> Env {
 }
 
 fn run_planner(p: &mut Planner, max_steps: u32, seed: u64) -> EpisodeSummary {
-    run_episodes(&mut env(max_steps), p, 1, seed, |_, _| {})[0]
+    run_episodes(&mut env(max_steps), p, 1, seed, |_, _, _| {})[0]
 }
 
 /// Of the six seeds below 1000 on which `sim --baseline heuristic --episodes
@@ -32,7 +32,7 @@ fn the_planner_survives_where_the_heuristic_dies() {
     let max_steps = 500;
     for seed in HEURISTIC_DEATHS {
         let mut h = Heuristic::new(&Model::default());
-        let heuristic = run_episodes(&mut env(max_steps), &mut h, 1, seed, |_, _| {})[0];
+        let heuristic = run_episodes(&mut env(max_steps), &mut h, 1, seed, |_, _, _| {})[0];
         assert!(
             matches!(heuristic.end, End::Deficit(_)),
             "seed {seed}: the heuristic should die, {heuristic:?}"
@@ -52,14 +52,14 @@ fn same_seed_same_episode_whatever_the_thread_count() {
             .unwrap();
         pool.install(|| {
             let mut p = Planner::new(PlannerConfig::default().with_budget("3:30").unwrap(), seed);
-            run_episodes(&mut env(150), &mut p, 2, seed, |_, _| {})
+            run_episodes(&mut env(150), &mut p, 2, seed, |_, _, _| {})
         })
     };
     let one = run(1, 9);
     assert_eq!(one, run(3, 9));
     // The planner's own seed matters: its sampled futures are other ones.
     let mut other = Planner::new(PlannerConfig::default().with_budget("3:30").unwrap(), 10);
-    let shifted = run_episodes(&mut env(150), &mut other, 2, 9, |_, _| {});
+    let shifted = run_episodes(&mut env(150), &mut other, 2, 9, |_, _, _| {});
     assert_ne!(one, shifted);
 }
 

@@ -43,7 +43,7 @@ fn model(kind: RewardKind) -> Arc<Model> {
 
 fn play(model: &Arc<Model>, policy: &mut dyn Policy) -> MeanSummary {
     let mut env = Env::new(model.clone(), SimConfig::default(), EnvOptions::default());
-    let episodes = run_episodes(&mut env, policy, 40, 0, |_, _| {});
+    let episodes = run_episodes(&mut env, policy, 40, 0, |_, _, _| {});
     MeanSummary::of(&episodes).unwrap()
 }
 

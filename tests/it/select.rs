@@ -37,7 +37,7 @@ fn candidates_are_scored_on_the_same_episodes_and_the_floors_hold() {
     for (c, score) in &scored {
         let mut policy = OnnxPolicy::from_bytes(&c.bytes, "again").unwrap();
         let mut env = Env::new(model.clone(), sim.clone(), EPISODES.options);
-        let alone = run_episodes(&mut env, &mut policy, 3, 1000, |_, _| {});
+        let alone = run_episodes(&mut env, &mut policy, 3, 1000, |_, _, _| {});
         assert_eq!(*score, Score::of(&alone).unwrap(), "{}", c.file.display());
     }
     // Survival first, then physiological well-being (eval::best's order).

@@ -88,10 +88,10 @@ fn every_algorithm_trains_exports_and_reloads() {
         let lines: Vec<&str> = csv.lines().collect();
         assert_eq!(
             lines[0],
-            "episode,reward,steps,physiological_wellbeing,social_wellbeing,social_reward,env_steps,wall_s"
+            "episode,reward,steps,physiological_wellbeing,social_wellbeing,social_reward,changes_per_minute,env_steps,wall_s"
         );
         assert_eq!(lines.len(), 4, "{csv}");
-        assert!(lines[1..].iter().all(|l| l.split(',').count() == 8));
+        assert!(lines[1..].iter().all(|l| l.split(',').count() == 9));
 
         let summary: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())

@@ -134,6 +134,7 @@ pub async fn run(
 
     let mut lp = DecisionLoop::new(model, Box::new(policy), cfg.inputs(), Some(cfg.deadline()));
     lp.set_shadow(shadow.map(|s| Box::new(s) as Box<dyn Policy>));
+    lp.set_tick_period(Duration::from_secs_f64(cfg.tick_period_s));
     let state_path = cfg.state_path();
     restore(&mut lp, &state_path, &model_hash, &say);
     say(
