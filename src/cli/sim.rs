@@ -9,7 +9,7 @@ use mini_decision::env::{
 };
 use mini_decision::eval::run_episodes;
 use mini_decision::policy::onnx::OnnxPolicy;
-use mini_decision::policy::{Baseline, Planner, PlannerConfig, Policy};
+use mini_decision::policy::{Baseline, Held, Planner, PlannerConfig, Policy};
 
 use mini_decision::world::sim::Init;
 use serde::Serialize;
@@ -43,6 +43,11 @@ pub struct SimArgs {
     seed: u64,
     #[arg(long, value_enum, default_value_t = InitArg::Random)]
     init: InitArg,
+    /// Hold each decision this many steps (action repeat): the policy
+    /// decides every N steps and its action runs until the next decision
+    /// (default: as the policy file says, else 1).
+    #[arg(long, value_name = "N")]
+    hold_steps: Option<u32>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
@@ -73,6 +78,7 @@ struct Report<'a> {
     seed: u64,
     init: &'static str,
     max_steps: u32,
+    hold_steps: u32,
     model_config_sha256: &'a str,
     sim_config_sha256: String,
     wall_s: f64,
@@ -86,6 +92,10 @@ struct Report<'a> {
 pub fn run(args: &SimArgs) -> Result<()> {
     ensure!(args.episodes >= 1, "--episodes must be at least 1");
     ensure!(args.max_steps >= 1, "--max-steps must be at least 1");
+    ensure!(
+        args.hold_steps != Some(0),
+        "--hold-steps must be at least 1"
+    );
     let model = args.model.load()?;
     let sim = args.world.load(&model)?;
     let init = match args.init {
@@ -120,6 +130,13 @@ pub fn run(args: &SimArgs) -> Result<()> {
         }
         (None, Some(b)) => (b.build(&model, args.seed), "baseline".into()),
         (None, None) => onnx(OnnxPolicy::shipped()?),
+    };
+    let hold_steps = args.hold_steps.unwrap_or_else(|| policy.hold_steps());
+    let what = if hold_steps > 1 {
+        policy = Box::new(Held::new(policy, hold_steps));
+        format!("{what}; each decision held {hold_steps} steps")
+    } else {
+        what
     };
     let options = EnvOptions {
         max_steps: args.max_steps,
@@ -167,6 +184,7 @@ pub fn run(args: &SimArgs) -> Result<()> {
                 InitArg::Ideal => "ideal",
             },
             max_steps: args.max_steps,
+            hold_steps,
             model_config_sha256: &model_sha,
             sim_config_sha256: sim_sha,
             wall_s,

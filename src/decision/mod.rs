@@ -16,7 +16,7 @@ pub use inputs::{Input, InputConfig, Inputs, QueuedEvent, Rejected, Rejection};
 pub use persist::{InvalidState, SavedState, StateFileError};
 
 use crate::env::{Behaviours, social_wellbeing};
-use crate::model::{Action, Derived, Model, Observation, Process, State};
+use crate::model::{Action, Derived, Model, Observation, Process, State, agenda_arrived};
 use crate::msg;
 use crate::policy::{Heuristic, Policy, Situation};
 use std::time::{Duration, Instant};
@@ -80,6 +80,11 @@ pub struct DecisionLoop {
     /// Set by replay for a tick on which the live node fell back (a
     /// wall-clock overrun replay cannot see): the heuristic decides it.
     forced_fallback: Option<String>,
+    /// The decision being held and the ticks it has run, for a policy
+    /// trained to hold its decisions ([`Policy::hold_steps`]).
+    holding: Option<(Action, u32)>,
+    /// The observation of the tick before.
+    last_obs: Option<Observation>,
     /// The action performed since the last tick.
     action: Option<Action>,
     /// The model's pending agenda event as it was received (`state.agenda`
@@ -116,6 +121,8 @@ impl DecisionLoop {
             shadow: None,
             deadline,
             forced_fallback: None,
+            holding: None,
+            last_obs: None,
             action: None,
             pending: None,
             commanded: None,
@@ -150,6 +157,7 @@ impl DecisionLoop {
     /// Swaps the active policy (between ticks, by construction); returns
     /// the old one.
     pub fn set_policy(&mut self, policy: Box<dyn Policy>) -> Box<dyn Policy> {
+        self.holding = None;
         std::mem::replace(&mut self.policy, policy)
     }
 
@@ -214,7 +222,19 @@ impl DecisionLoop {
             deficit_limit = t.death;
         }
         let obs = self.model.observe(&self.state, &self.derived);
-        let (action, values, fault) = self.decide(&obs);
+        let arrived = self
+            .last_obs
+            .replace(obs)
+            .is_some_and(|b| agenda_arrived(&b, &obs));
+        let (action, values, fault) = match self.hold_on(arrived) {
+            Some(held) => (held, None, None),
+            None => {
+                let (action, values, fault) = self.decide(&obs);
+                let hold = fault.is_none() && self.policy.hold_steps() > 1;
+                self.holding = hold.then_some((action, 1));
+                (action, values, fault)
+            }
+        };
         let fallback = fault.is_some();
         if fallback {
             self.counters.policy_faults += 1;
@@ -322,6 +342,20 @@ impl DecisionLoop {
             .as_ref()
             .filter(|s| s.compared > 0)
             .map(|s| s.agreed as f64 / s.compared as f64)
+    }
+
+    /// The held action, while a committed policy's decision still runs: it
+    /// runs its `hold_steps` ticks unless an agenda event arrives (a reason
+    /// to decide again that a person accepts) or replay forces a fallback.
+    fn hold_on(&mut self, event_arrived: bool) -> Option<Action> {
+        let every = self.policy.hold_steps();
+        match &mut self.holding {
+            Some((a, n)) if *n < every && !event_arrived && self.forced_fallback.is_none() => {
+                *n += 1;
+                Some(*a)
+            }
+            _ => None,
+        }
     }
 
     fn decide(

@@ -5,6 +5,7 @@ use super::{Floors, Score, best, run_episodes};
 use crate::env::{Env, EnvOptions};
 use crate::model::Model;
 use crate::policy::onnx::{OnnxPolicy, PolicyError};
+use crate::policy::{Held, Policy};
 use crate::world::SimConfig;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -55,9 +56,12 @@ pub fn select(
         .into_par_iter()
         .map(|mut c| {
             let mut env = Env::new(model.clone(), sim.clone(), episodes.options);
+            // Each file as it will run: held as long as it says.
+            let hold = c.policy.hold_steps();
+            let mut policy = Held::new(&mut c.policy, hold);
             let played = run_episodes(
                 &mut env,
-                &mut c.policy,
+                &mut policy,
                 episodes.count,
                 episodes.seed,
                 |_, _, _| {},

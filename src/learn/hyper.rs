@@ -107,6 +107,12 @@ pub struct ValueHyper {
     /// Evaluation always starts as docs/spec.md says.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial_deficit_max: Option<u8>,
+    /// Optional action repeat: the learner decides every this many steps
+    /// and its action is held in between (its rewards summed), so that
+    /// what it learns is to commit. `gamma` and `n_step` then count
+    /// decisions, not steps; validation holds the same way.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub action_repeat: Option<u32>,
     /// Training episodes, when the recipe fixes them (`train --episodes`
     /// overrides).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -217,6 +223,9 @@ impl ValueHyper {
         if let Some(max) = self.initial_deficit_max {
             // 100 is death itself.
             c.range("initial_deficit_max", f64::from(max), 1.0, 99.0);
+        }
+        if let Some(k) = self.action_repeat {
+            c.range("action_repeat", f64::from(k), 1.0, 100.0);
         }
         c.range("adam_eps", self.adam_eps, 1e-12, 1.0);
         c.range("gamma", self.gamma, 0.0, 1.0);

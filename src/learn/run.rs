@@ -108,6 +108,9 @@ fn policy_metadata(
         if let Some(kind) = &hp.reward {
             meta.push(("training_reward", reward_name(kind)));
         }
+        if let Some(k) = hp.action_repeat.filter(|k| *k > 1) {
+            meta.push(("hold_steps", k.to_string()));
+        }
         if hp.action_mask {
             // Informative: the mask is inside the graph, so every runtime
             // that takes the argmax applies it.
@@ -197,7 +200,11 @@ pub fn train_run(
             init,
         },
     );
-    let mut task = MiniTask(env);
+    let repeat = match &spec.hyper {
+        Hyper::Value(hp) => hp.action_repeat.unwrap_or(1),
+        Hyper::Ppo(_) | Hyper::Sac(_) => 1,
+    };
+    let mut task = MiniTask { env, repeat };
     let budget = Budget {
         episodes: Some(spec.episodes),
         env_steps: None,
@@ -226,6 +233,7 @@ pub fn train_run(
             model.clone(),
             sim.clone(),
             spec.max_steps,
+            repeat,
         )),
         _ => None,
     };

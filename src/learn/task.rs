@@ -2,7 +2,7 @@
 //! the algorithms against public results.
 
 use crate::env::{Env, EpisodeSummary};
-use crate::model::{Action, OBS_SIZE};
+use crate::model::{Action, OBS_SIZE, agenda_arrived};
 use crate::policy::mask::ActionMask;
 
 /// One step of a task.
@@ -51,8 +51,12 @@ pub fn training_seed(seed: u64) -> u64 {
     seed ^ 0x7472_6169_6e69_6e67
 }
 
-/// Mini's virtual environment as a [`Task`].
-pub struct MiniTask(pub Env);
+/// Mini's virtual environment as a [`Task`]; one task step is `repeat`
+/// environment steps of the same action (1: the article's per-step task).
+pub struct MiniTask {
+    pub env: Env,
+    pub repeat: u32,
+}
 
 /// Raw observation units to about [0, 1]: motivations /100, agenda kind /2,
 /// priority /3.
@@ -84,25 +88,44 @@ impl Task for MiniTask {
     }
 
     fn reset(&mut self, seed: Option<u64>) -> Vec<f32> {
-        self.0.reset(seed).to_vec()
+        self.env.reset(seed).to_vec()
     }
 
     fn action_mask(&self) -> Option<ActionMask> {
-        Some(ActionMask::for_policy(self.0.model()))
+        Some(ActionMask::for_policy(self.env.model()))
     }
 
     fn step(&mut self, action: usize) -> TaskStep {
         let action = Action::from_index(action).expect("the learner picks one of the ten actions");
-        let s = self
-            .0
-            .step(action)
-            .expect("the learner resets finished episodes");
+        let mut reward = 0.0;
+        let before = self.env.observation();
+        for _ in 0..self.repeat.max(1) {
+            let s = self
+                .env
+                .step(action)
+                .expect("the learner resets finished episodes");
+            // Summed undiscounted over the hold, as frame skipping does.
+            reward += s.reward;
+            if s.terminated || s.truncated {
+                return TaskStep {
+                    obs: s.observation.to_vec(),
+                    reward,
+                    terminated: s.terminated,
+                    truncated: s.truncated,
+                    metrics: s.info.episode,
+                };
+            }
+            // As on the robot: an agenda event is decided when it arrives.
+            if agenda_arrived(&before, &s.observation) {
+                break;
+            }
+        }
         TaskStep {
-            obs: s.observation.to_vec(),
-            reward: s.reward,
-            terminated: s.terminated,
-            truncated: s.truncated,
-            metrics: s.info.episode,
+            obs: self.env.observation().to_vec(),
+            reward,
+            terminated: false,
+            truncated: false,
+            metrics: None,
         }
     }
 }

@@ -9,6 +9,7 @@ use crate::env::{Env, EnvOptions};
 use crate::eval::sense::probes_expected;
 use crate::eval::{Floors, Score, best, run_episodes};
 use crate::model::Model;
+use crate::policy::Held;
 use crate::policy::onnx::{OnnxPolicy, PolicyError};
 use crate::world::SimConfig;
 use std::sync::Arc;
@@ -25,13 +26,22 @@ pub struct Checked {
 pub struct Validator {
     plan: Validation,
     env: Env,
+    /// Steps each decision is held, as in training.
+    hold: u32,
     pub checked: Vec<Checked>,
 }
 
 impl Validator {
     /// Validation episodes start as evaluation ones do (docs/spec.md), on
-    /// `model` as given: what the policy will run against.
-    pub fn new(plan: Validation, model: Arc<Model>, sim: SimConfig, max_steps: u32) -> Self {
+    /// `model` as given: what the policy will run against; each decision
+    /// held `hold` steps, as the run trains.
+    pub fn new(
+        plan: Validation,
+        model: Arc<Model>,
+        sim: SimConfig,
+        max_steps: u32,
+        hold: u32,
+    ) -> Self {
         let options = EnvOptions {
             max_steps,
             ..EnvOptions::default()
@@ -39,6 +49,7 @@ impl Validator {
         Validator {
             plan,
             env: Env::new(model, sim, options),
+            hold,
             checked: Vec::new(),
         }
     }
@@ -49,7 +60,8 @@ impl Validator {
 
     /// Plays the policy file `bytes` (written after `episode` episodes).
     pub fn check(&mut self, episode: u32, bytes: Vec<u8>) -> Result<&Checked, PolicyError> {
-        let mut policy = OnnxPolicy::from_bytes(&bytes, &format!("checkpoint {episode}"))?;
+        let policy = OnnxPolicy::from_bytes(&bytes, &format!("checkpoint {episode}"))?;
+        let mut policy = Held::new(policy, self.hold);
         let played = run_episodes(
             &mut self.env,
             &mut policy,
@@ -58,7 +70,8 @@ impl Validator {
             |_, _, _| {},
         );
         let score = Score::of(&played).expect("validation plays at least one episode");
-        let probes = probes_expected(&mut policy, self.env.model());
+        // The probes ask the policy itself, one state at a time.
+        let probes = probes_expected(policy.inner_mut(), self.env.model());
         self.checked.push(Checked {
             episode,
             score,

@@ -19,6 +19,13 @@ pub const OBS_SIZE: usize = 11;
 /// The policy input: 7 motivations, light, user, agenda kind, agenda priority.
 pub type Observation = [f32; OBS_SIZE];
 
+/// An agenda event arrived between two observations (a pending event, and
+/// not the one pending before): the reason a held decision is decided
+/// again before its hold ends, in training, the simulator and the node.
+pub fn agenda_arrived(before: &Observation, now: &Observation) -> bool {
+    now[9] != 0.0 && (now[9], now[10]) != (before[9], before[10])
+}
+
 const NP: usize = Process::COUNT;
 const NA: usize = Action::COUNT;
 

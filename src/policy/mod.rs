@@ -3,12 +3,14 @@
 
 mod baselines;
 pub mod export;
+pub mod held;
 pub mod mask;
 pub mod onnx;
 pub mod planner;
 pub mod re_export;
 
 pub use baselines::{Always, Heuristic, RandomPolicy};
+pub use held::Held;
 pub use onnx::PolicyError;
 pub use planner::{Planner, PlannerConfig};
 
@@ -83,6 +85,14 @@ pub trait Policy: Send {
     /// chooses what happens instead.
     fn decide(&mut self, situation: Situation<'_>) -> Result<Decision, PolicyError>;
 
+    /// How many ticks each of its decisions is meant to run (1: decide
+    /// every tick). A policy trained with an action repeat says so in its
+    /// file; the decision loop then holds its decisions ([`Held`] in the
+    /// simulator).
+    fn hold_steps(&self) -> u32 {
+        1
+    }
+
     /// The action for an observation where no fallback is wanted (the
     /// simulator, probes): a policy that cannot decide, or whose values are
     /// not finite, waits, the action that needs nothing and harms least.
@@ -94,6 +104,20 @@ pub trait Policy: Send {
     }
 }
 
+impl<P: Policy + ?Sized> Policy for &mut P {
+    fn name(&self) -> &str {
+        (**self).name()
+    }
+
+    fn decide(&mut self, situation: Situation<'_>) -> Result<Decision, PolicyError> {
+        (**self).decide(situation)
+    }
+
+    fn hold_steps(&self) -> u32 {
+        (**self).hold_steps()
+    }
+}
+
 impl<P: Policy + ?Sized> Policy for Box<P> {
     fn name(&self) -> &str {
         (**self).name()
@@ -101,6 +125,10 @@ impl<P: Policy + ?Sized> Policy for Box<P> {
 
     fn decide(&mut self, situation: Situation<'_>) -> Result<Decision, PolicyError> {
         (**self).decide(situation)
+    }
+
+    fn hold_steps(&self) -> u32 {
+        (**self).hold_steps()
     }
 }
 

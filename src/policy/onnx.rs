@@ -21,6 +21,9 @@ use tract_onnx::prelude::{
 const ACTIONS: usize = Action::COUNT;
 const CONTRACT_KEY: &str = "mini_decision.contract";
 const HASH_KEY: &str = "mini_decision.model_config_sha256";
+/// Ticks each decision is meant to run (a policy trained with an action
+/// repeat); absent: 1.
+const HOLD_KEY: &str = "mini_decision.hold_steps";
 
 /// Why a policy file cannot be used. The message names the file.
 #[derive(Debug, thiserror::Error)]
@@ -35,6 +38,7 @@ pub struct OnnxPolicy {
     origin: String,
     id: String,
     metadata: BTreeMap<String, String>,
+    hold_steps: u32,
     /// One state, spawned once: the tick's inference then allocates no
     /// plan state (a fresh one per call cost more than the arithmetic).
     /// Only the batch-1 plan is built: nothing here runs batches, and a
@@ -191,6 +195,14 @@ impl OnnxPolicy {
                 )));
             }
         }
+        let hold_steps = match metadata.get(HOLD_KEY) {
+            None => 1,
+            Some(v) => v
+                .parse::<u32>()
+                .ok()
+                .filter(|k| (1..=100).contains(k))
+                .ok_or_else(|| fail(format!("{HOLD_KEY} is {v:?}, not a count of 1 to 100")))?,
+        };
         let graph = proto
             .graph
             .as_ref()
@@ -246,6 +258,7 @@ impl OnnxPolicy {
                 .collect(),
             origin: origin.to_string(),
             metadata,
+            hold_steps,
             single: Mutex::new(plan),
             faults: 0,
         };
@@ -339,6 +352,10 @@ impl OnnxPolicy {
 impl Policy for OnnxPolicy {
     fn name(&self) -> &str {
         &self.id
+    }
+
+    fn hold_steps(&self) -> u32 {
+        self.hold_steps
     }
 
     /// The greedy action of the file's values. Non-finite values (which

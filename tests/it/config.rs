@@ -174,3 +174,31 @@ fn the_drive_reward_presets_change_only_the_support() {
         assert_eq!(drive, preset, "{algo}");
     }
 }
+
+/// The committed recipe (decision 0031) is the shipped one with its hold and
+/// what counts decisions instead of steps, and nothing else.
+#[test]
+fn the_committed_recipe_changes_only_the_hold_and_what_counts_decisions() {
+    use mini_decision::learn::algo::Algo;
+    use mini_decision::learn::hyper::Hyper;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let load = |p: &str| match Algo::Rainbow.hyper_from_file(&root.join(p)).unwrap() {
+        Hyper::Value(h) => h,
+        _ => panic!("rainbow is a value learner"),
+    };
+    let mut held = load("docs/results/commitment/rainbow-hold6-train.yaml");
+    let shipped = load("models/rainbow-train.yaml");
+    assert_eq!(held.action_repeat, Some(6));
+    assert!(
+        (held.gamma - shipped.gamma.powi(6)).abs() < 1e-3,
+        "{}",
+        held.gamma
+    );
+    held.action_repeat = None;
+    held.gamma = shipped.gamma;
+    held.train_every = shipped.train_every;
+    held.epsilon = shipped.epsilon;
+    held.learning_rate_decay = shipped.learning_rate_decay;
+    held.prioritized = shipped.prioritized.clone();
+    assert_eq!(held, shipped);
+}

@@ -9,6 +9,7 @@ use mini_decision::learn::sac::SacLearner;
 use mini_decision::learn::task::MINI_SCALE;
 use mini_decision::learn::value::ValueLearner;
 use mini_decision::model::OBS_SIZE;
+use mini_decision::policy::Policy as _;
 use mini_decision::policy::export::{PolicyGraph, re_export};
 use mini_decision::policy::onnx::{DEFAULT_POLICY, OnnxPolicy, probe_states};
 use mini_decision::policy::re_export::spread_states;
@@ -292,6 +293,27 @@ fn malformed_policies_are_refused_with_the_reason() {
     refused(
         &edit(&good, |m| m.graph.as_mut().unwrap().output.clear()),
         "needs exactly one output (action_values), found 0",
+    );
+    // A policy trained to hold its decisions says how long; nonsense is refused.
+    let hold = |v: &str| {
+        let v = v.to_string();
+        edit(&good, move |m| {
+            m.metadata_props.push(pb::StringStringEntryProto {
+                key: "mini_decision.hold_steps".into(),
+                value: v,
+            })
+        })
+    };
+    for bad in ["0", "-3", "6.5", "1000"] {
+        refused(&hold(bad), "mini_decision.hold_steps is");
+    }
+    let held = OnnxPolicy::from_bytes(&hold("6"), "held.onnx").unwrap();
+    assert_eq!(held.hold_steps(), 6);
+    assert_eq!(
+        OnnxPolicy::from_bytes(&good, "g.onnx")
+            .unwrap()
+            .hold_steps(),
+        1
     );
     refused(
         &edit(&good, |m| {
