@@ -289,6 +289,22 @@ fn sensors_in_commands_and_states_out_and_a_late_joiner_gets_the_action() {
                     "missing {key}"
                 );
             }
+            // Behaviour over time, as figures a person can read.
+            for key in [
+                "behaviour_running_s",
+                "changes_per_minute",
+                "behaviour_mean_s",
+                "behaviour_median_s",
+                "one_tick_behaviours",
+            ] {
+                let v = status.values.iter().find(|kv| kv.key == key);
+                let v: f64 = v
+                    .unwrap_or_else(|| panic!("missing {key}"))
+                    .value
+                    .parse()
+                    .unwrap();
+                assert!(v.is_finite() && v >= 0.0, "{key} = {v}");
+            }
 
             // A behaviour layer that starts now still gets the current command.
             let late = latched_reader(&mut t, "/mini/decision/action");
