@@ -35,13 +35,6 @@ pub struct SynthSummary {
 fn face(stamp: i64, k: u64) -> msg::Detection2D {
     msg::Detection2D {
         header: msg::Header::at(stamp, "camera"),
-        results: vec![msg::ObjectHypothesisWithPose {
-            hypothesis: msg::ObjectHypothesis {
-                class_id: "face".into(),
-                score: 0.82 + 0.02 * (k % 7) as f64,
-            },
-            ..Default::default()
-        }],
         bbox: msg::BoundingBox2D {
             center: msg::Pose2D {
                 position: msg::Point2D {
@@ -54,6 +47,7 @@ fn face(stamp: i64, k: u64) -> msg::Detection2D {
             size_y: 140.0 + (k % 11) as f64,
         },
         id: "user".into(),
+        ..msg::Detection2D::face(0.82 + 0.02 * (k % 7) as f64)
     }
 }
 

@@ -166,6 +166,23 @@ pub struct Detection2D {
     pub id: String,
 }
 
+impl Detection2D {
+    /// A face as a face detector reports one: a single `face` hypothesis
+    /// with this score (no box, no header).
+    pub fn face(score: f64) -> Self {
+        Detection2D {
+            results: vec![ObjectHypothesisWithPose {
+                hypothesis: ObjectHypothesis {
+                    class_id: "face".into(),
+                    score,
+                },
+                ..Default::default()
+            }],
+            ..Default::default()
+        }
+    }
+}
+
 /// `vision_msgs/msg/Detection2DArray`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Detection2DArray {

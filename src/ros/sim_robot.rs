@@ -31,13 +31,6 @@ fn state_of(s: &msg::DecisionState) -> State {
 fn face(stamp_ns: i64, n: u64) -> msg::Detection2D {
     msg::Detection2D {
         header: msg::Header::at(stamp_ns, "camera"),
-        results: vec![msg::ObjectHypothesisWithPose {
-            hypothesis: msg::ObjectHypothesis {
-                class_id: "face".into(),
-                score: 0.9 + 0.05 * ((n % 3) as f64 - 1.0),
-            },
-            ..Default::default()
-        }],
         bbox: msg::BoundingBox2D {
             center: msg::Pose2D {
                 position: msg::Point2D {
@@ -50,6 +43,7 @@ fn face(stamp_ns: i64, n: u64) -> msg::Detection2D {
             size_y: 150.0,
         },
         id: "user".into(),
+        ..msg::Detection2D::face(0.9 + 0.05 * ((n % 3) as f64 - 1.0))
     }
 }
 

@@ -53,19 +53,9 @@ fn looped(policy: Box<dyn Policy>) -> DecisionLoop {
 }
 
 fn faces(score: f64, stamp_ns: i64) -> Input {
-    let det = msg::Detection2D {
-        results: vec![msg::ObjectHypothesisWithPose {
-            hypothesis: msg::ObjectHypothesis {
-                class_id: "face".into(),
-                score,
-            },
-            ..Default::default()
-        }],
-        ..Default::default()
-    };
     Input::Faces(msg::Detection2DArray {
         header: msg::Header::at(stamp_ns, "camera"),
-        detections: vec![det],
+        detections: vec![msg::Detection2D::face(score)],
     })
 }
 

@@ -208,16 +208,7 @@ fn runtime() -> tokio::runtime::Runtime {
 fn face_msg(score: f64) -> msg::Detection2DArray {
     msg::Detection2DArray {
         header: msg::Header::at(wall_ns(), "camera"),
-        detections: vec![msg::Detection2D {
-            results: vec![msg::ObjectHypothesisWithPose {
-                hypothesis: msg::ObjectHypothesis {
-                    class_id: "face".into(),
-                    score,
-                },
-                ..Default::default()
-            }],
-            ..Default::default()
-        }],
+        detections: vec![msg::Detection2D::face(score)],
     }
 }
 
