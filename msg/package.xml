@@ -3,7 +3,7 @@
 <package format="3">
   <name>mini_decision_msgs</name>
   <version>0.1.0</version>
-  <description>Messages of mini-decision, the decision-making node of the social robot Mini: touch and agenda inputs, action commands and the decision state.</description>
+  <description>Messages of mini-decision, the decision-making node of the social robot Mini: touch and agenda inputs, action commands and the decision state, and the behaviour action and its reports.</description>
   <maintainer email="mini-decision@example.org">mini-decision developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,6 +11,7 @@
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
 
   <depend>std_msgs</depend>
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

@@ -30,6 +30,7 @@ const TOUCH: &str = "mini_decision_msgs/msg/Touch";
 const AGENDA: &str = "mini_decision_msgs/msg/AgendaEvent";
 const ACTION: &str = "mini_decision_msgs/msg/ActionCommand";
 const STATE: &str = "mini_decision_msgs/msg/DecisionState";
+const BEHAVIOUR: &str = "mini_decision_msgs/msg/BehaviourReport";
 const START: &str = "std_msgs/msg/String";
 
 /// Where a recording keeps the decision state its file starts from: a
@@ -133,6 +134,12 @@ impl<W: Write + Seek> BagWriter<W> {
         self.channel(&t.agenda, AGENDA, &offered_qos(true, false))
     }
 
+    /// Declares the behaviour layer's reports, as the node credited them
+    /// (a recording of a node with a behaviour action).
+    pub fn declare_behaviour(&mut self, topic: &str) -> Result<(), BagError> {
+        self.channel(topic, BEHAVIOUR, &offered_qos(true, false))
+    }
+
     /// Declares the node's two output topics, with the QoS it offers.
     pub fn declare_outputs(&mut self, action: &str, state: &str) -> Result<(), BagError> {
         self.channel(action, ACTION, &offered_qos(true, true))?;
@@ -224,6 +231,9 @@ pub struct InputTopics {
     pub light: String,
     pub touch: String,
     pub agenda: String,
+    /// The behaviour layer's reports (recordings of a node with a behaviour
+    /// action).
+    pub behaviour: String,
     /// The node's state topic: in a recording, its messages mark the ticks.
     pub state: String,
 }
@@ -237,6 +247,7 @@ impl From<&crate::msg::Topics> for InputTopics {
             light: t.light.clone(),
             touch: t.touch.clone(),
             agenda: t.agenda.clone(),
+            behaviour: t.behaviour.clone(),
             state: t.state.clone(),
         }
     }
@@ -296,6 +307,7 @@ fn decode_input(ty: &str, data: &[u8]) -> Option<Input> {
         LIGHT => cdr::decode(data).ok().map(Input::Light),
         TOUCH => cdr::decode::<msg::Touch>(data).ok().map(Input::Touch),
         AGENDA => cdr::decode(data).ok().map(Input::Agenda),
+        BEHAVIOUR => cdr::decode(data).ok().map(Input::Behaviour),
         _ => None,
     }
 }
@@ -363,6 +375,7 @@ pub fn read_inputs(path: &Path, topics: &InputTopics) -> Result<BagInputs, BagEr
         (&topics.light, LIGHT),
         (&topics.touch, TOUCH),
         (&topics.agenda, AGENDA),
+        (&topics.behaviour, BEHAVIOUR),
     ];
     let start_topic = start_state_topic(&topics.state);
     let stream = bounded_messages(&bytes);

@@ -72,6 +72,7 @@ impl Recorder {
         self.part += 1;
         let mut w = BagWriter::create(&path)?;
         w.declare_inputs(&InputTopics::from(&self.topics))?;
+        w.declare_behaviour(&self.topics.behaviour)?;
         w.declare_outputs(&self.topics.action, &self.topics.state)?;
         w.declare_start(&self.topics.state)?;
         let now = crate::clock::wall_ns();

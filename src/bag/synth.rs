@@ -82,6 +82,7 @@ pub fn synth<W: Write + Seek>(
             Input::Light(m) => w.write(topic, t, t, m)?,
             Input::Touch(m) => w.write(topic, t, t, m)?,
             Input::Agenda(m) => w.write(topic, t, t, m)?,
+            Input::Behaviour(m) => w.write(topic, t, t, m)?,
         }
         let _ = brain.inputs.receive(t, &input);
         Ok(())
@@ -164,6 +165,7 @@ pub fn synth<W: Write + Seek>(
                 Input::Light(_) => &topics.light,
                 Input::Touch(_) => &topics.touch,
                 Input::Agenda(_) => &topics.agenda,
+                Input::Behaviour(_) => &topics.behaviour,
             };
             record(w, &mut brain, topic, at, input)?;
         }

@@ -3,6 +3,7 @@
 //! Every message is checked before it is kept; a bad one is dropped and
 //! counted, never allowed to stop the tick.
 
+use crate::decision::feedback::Feedback;
 use crate::model::{Action, AgendaEvent, AgendaKind, Perception, Priority, State};
 use crate::msg;
 use serde::{Deserialize, Serialize};
@@ -46,17 +47,21 @@ pub enum Input {
     Light(msg::Illuminance),
     Touch(msg::Touch),
     Agenda(msg::AgendaEvent),
+    /// What the behaviour layer said of a command ([`Feedback`]).
+    Behaviour(msg::BehaviourReport),
 }
 
 impl Input {
-    /// Its stream's index among faces, light, touch and agenda: where the
-    /// per-stream arrays keep it.
+    /// Its stream's index among faces, light, touch, agenda and behaviour
+    /// reports: where the per-stream arrays of the four sensor streams keep
+    /// it.
     pub fn stream(&self) -> usize {
         match self {
             Input::Faces(_) => 0,
             Input::Light(_) => 1,
             Input::Touch(_) => 2,
             Input::Agenda(_) => AGENDA,
+            Input::Behaviour(_) => AGENDA + 1,
         }
     }
 }
@@ -147,6 +152,10 @@ pub struct InputMemory {
     /// these read alike.
     #[serde(default, skip_serializing_if = "no_run")]
     pub out_of_order_run: [u32; 4],
+    /// What the behaviour layer's reports left standing; absent while no
+    /// report is expected.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub feedback: Option<Feedback>,
 }
 
 fn no_run(r: &[u32; 4]) -> bool {
@@ -208,6 +217,8 @@ pub struct Inputs {
     pub clock_steps: u64,
     pub rejected: Rejected,
     pub accepted: u64,
+    /// What the behaviour layer said ran.
+    pub feedback: Feedback,
 }
 
 /// What a tick reads from the inputs beside the perception.
@@ -231,6 +242,7 @@ impl Inputs {
             clock_steps: 0,
             rejected: Rejected::default(),
             accepted: 0,
+            feedback: Feedback::default(),
         }
     }
 
@@ -334,6 +346,8 @@ impl Inputs {
                 self.check_stamp(input.stream(), now_ns, &m.header)?;
                 self.agenda.push_back(queued);
             }
+            // Written by the node itself, at the time it heard the answer.
+            Input::Behaviour(m) => self.feedback.report(now_ns, m)?,
         }
         Ok(())
     }
@@ -415,6 +429,7 @@ impl Inputs {
             touch_since_tick: self.touch_since_tick,
             last_stamp: self.last_stamp,
             out_of_order_run: self.out_of_order_run,
+            feedback: (self.feedback != Feedback::default()).then(|| self.feedback.clone()),
         }
     }
 
@@ -430,6 +445,7 @@ impl Inputs {
         self.touch_since_tick = m.touch_since_tick;
         self.last_stamp = m.last_stamp;
         self.out_of_order_run = m.out_of_order_run;
+        self.feedback = m.feedback.clone().unwrap_or_default();
     }
 
     /// Restores waiting events (from a saved state).

@@ -9,6 +9,7 @@
 //! policy's answer is used only when it is finite and on time; otherwise the
 //! heuristic decides that tick, and the fault is counted.
 
+pub mod feedback;
 pub mod inputs;
 pub mod persist;
 
@@ -45,6 +46,9 @@ pub struct Counters {
     pub policy_faults: u64,
     /// Ticks on which a deficit was at the model's death limit.
     pub deficit_limit_ticks: u64,
+    /// Decisions put aside because the behaviour layer had refused (or
+    /// aborted) that action lately.
+    pub refused_substituted: u64,
 }
 
 struct Shadow {
@@ -177,6 +181,12 @@ impl DecisionLoop {
 
     /// The time between two ticks, which behaviours are measured in (the
     /// model's step until told): starts the count of behaviours afresh.
+    /// Whether the behaviour layer reports what ran ([`feedback`]): with
+    /// reports, the model credits what they say ran.
+    pub fn set_feedback(&mut self, on: bool) {
+        self.inputs.feedback.on = on;
+    }
+
     pub fn set_tick_period(&mut self, period: Duration) {
         self.behaviours = Behaviours::new(period.as_secs_f64());
     }
@@ -203,7 +213,8 @@ impl DecisionLoop {
     pub fn tick(&mut self, now_ns: i64) -> TickOutput {
         let mut social_reward = 0.0;
         let mut deficit_limit = None;
-        if let Some(performed) = self.action {
+        if let Some(commanded) = self.action {
+            let performed = self.inputs.feedback.performed(commanded);
             let (seen, offered) = self.inputs.perceive(now_ns, &self.state, performed);
             let t = self
                 .model
@@ -226,10 +237,17 @@ impl DecisionLoop {
             .last_obs
             .replace(obs)
             .is_some_and(|b| agenda_arrived(&b, &obs));
-        let (action, values, fault) = match self.hold_on(arrived) {
+        // A behaviour that ended is a reason to decide again, and its next
+        // command goes out even when it repeats the last one.
+        let ended = self.inputs.feedback.take_ended();
+        if ended {
+            self.commanded = None;
+        }
+        let (action, values, fault) = match self.hold_on(arrived || ended) {
             Some(held) => (held, None, None),
             None => {
                 let (action, values, fault) = self.decide(&obs);
+                let action = self.instead_of_refused(action, values.as_ref(), now_ns);
                 let hold = fault.is_none() && self.policy.hold_steps() > 1;
                 self.holding = hold.then_some((action, 1));
                 (action, values, fault)
@@ -356,6 +374,31 @@ impl DecisionLoop {
             }
             _ => None,
         }
+    }
+
+    /// `action`, unless the behaviour layer refused it lately: then the
+    /// best of the others by the policy's values; `wait` when there are no
+    /// values (the heuristic decided) or every action is left out.
+    fn instead_of_refused(
+        &mut self,
+        action: Action,
+        values: Option<&[f32; Action::COUNT]>,
+        now_ns: i64,
+    ) -> Action {
+        let fb = &mut self.inputs.feedback;
+        if !fb.refused(action, now_ns) {
+            return action;
+        }
+        self.counters.refused_substituted += 1;
+        let mut allowed: Vec<Action> = Action::ALL
+            .into_iter()
+            .filter(|&a| !fb.refused(a, now_ns))
+            .collect();
+        match values {
+            Some(v) => allowed.sort_by(|a, b| v[b.index()].total_cmp(&v[a.index()])),
+            None => allowed.retain(|&a| a == Action::Wait),
+        }
+        allowed.first().copied().unwrap_or(Action::Wait)
     }
 
     fn decide(

@@ -25,6 +25,8 @@ pub struct Topics {
     pub agenda: String,
     pub action: String,
     pub state: String,
+    /// What the behaviour layer said ran ([`BehaviourReport`]).
+    pub behaviour: String,
 }
 
 impl Default for Topics {
@@ -36,6 +38,7 @@ impl Default for Topics {
             agenda: "mini/agenda".into(),
             action: "mini/decision/action".into(),
             state: "mini/decision/state".into(),
+            behaviour: "mini/decision/behaviour".into(),
         }
     }
 }
@@ -50,6 +53,7 @@ impl Topics {
             agenda: f(&self.agenda),
             action: f(&self.action),
             state: f(&self.state),
+            behaviour: f(&self.behaviour),
         }
     }
 
@@ -72,5 +76,8 @@ pub const TOUCH_TYPE: (&str, &str) = ("mini_decision_msgs", "Touch");
 pub const AGENDA_TYPE: (&str, &str) = ("mini_decision_msgs", "AgendaEvent");
 pub const ACTION_TYPE: (&str, &str) = ("mini_decision_msgs", "ActionCommand");
 pub const STATE_TYPE: (&str, &str) = ("mini_decision_msgs", "DecisionState");
+pub const BEHAVIOUR_TYPE: (&str, &str) = ("mini_decision_msgs", "BehaviourReport");
+/// The behaviour action the node is a client of, `package/action/Type`.
+pub const BEHAVE_ACTION: (&str, &str) = ("mini_decision_msgs", "Behave");
 pub const DIAGNOSTICS_TYPE: (&str, &str) = ("diagnostic_msgs", "DiagnosticArray");
 pub const CLOCK_TYPE: (&str, &str) = ("rosgraph_msgs", "Clock");

@@ -29,6 +29,10 @@ const TEXTS: &[(&str, &str)] = &[
         include_str!("../../msg/msg/DecisionState.msg"),
     ),
     (
+        "mini_decision_msgs/msg/BehaviourReport",
+        include_str!("../../msg/msg/BehaviourReport.msg"),
+    ),
+    (
         "std_msgs/msg/String",
         include_str!("schemas/std_msgs/msg/String.msg"),
     ),

@@ -292,6 +292,47 @@ impl ActionCommand {
     }
 }
 
+/// `mini_decision_msgs/msg/BehaviourReport`: what the behaviour layer said
+/// of a command, as the node credited it.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BehaviourReport {
+    pub header: Header,
+    pub tick: u64,
+    pub action: u8,
+    pub action_name: String,
+    pub status: u8,
+    pub message: String,
+}
+
+impl BehaviourReport {
+    pub const STATUS_RUNNING: u8 = 1;
+    pub const STATUS_FINISHED: u8 = 2;
+    pub const STATUS_REFUSED: u8 = 3;
+    pub const STATUS_ABORTED: u8 = 4;
+    pub const STATUS_CANCELED: u8 = 5;
+}
+
+/// The goal of `mini_decision_msgs/action/Behave`: one behaviour.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BehaveGoal {
+    pub action: u8,
+    pub action_name: String,
+    pub tick: u64,
+    pub agenda_id: String,
+}
+
+/// The result of `mini_decision_msgs/action/Behave`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BehaveResult {
+    pub message: String,
+}
+
+/// The feedback of `mini_decision_msgs/action/Behave`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BehaveFeedback {
+    pub phase: String,
+}
+
 /// `mini_decision_msgs/msg/DecisionState`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct DecisionState {

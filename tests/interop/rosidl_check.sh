@@ -18,7 +18,7 @@ printf 'builtin_interfaces/Time stamp\nstring frame_id\n' >"$work/dep/std_msgs/m
 (cd "$work/dep/builtin_interfaces" && rosidl translate --to idl -o . builtin_interfaces msg/Time.msg >/dev/null)
 (cd "$work/dep/std_msgs" && rosidl translate --to idl -o . -I "$work/dep" std_msgs msg/Header.msg >/dev/null)
 
-names=(Touch AgendaEvent ActionCommand DecisionState)
+names=(Touch AgendaEvent ActionCommand DecisionState BehaviourReport)
 msgs=() idls=()
 for n in "${names[@]}"; do msgs+=("msg/$n.msg") idls+=("msg/$n.idl"); done
 (cd "$msg" && rosidl translate --to idl -o "$work/idl" -I "$work/dep" mini_decision_msgs "${msgs[@]}" >/dev/null)

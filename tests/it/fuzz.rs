@@ -103,6 +103,7 @@ fn bag_samples() -> [Vec<Vec<u8>>; 4] {
             mini_decision::decision::Input::Light(x) => out[1].push(cdr::encode(x)),
             mini_decision::decision::Input::Touch(x) => out[2].push(cdr::encode(x)),
             mini_decision::decision::Input::Agenda(x) => out[3].push(cdr::encode(x)),
+            mini_decision::decision::Input::Behaviour(_) => unreachable!("a bag of inputs only"),
         }
     }
     for v in &mut out {

@@ -16,6 +16,7 @@ mod config;
 mod crash;
 mod decision;
 mod env;
+mod feedback;
 mod fuzz;
 mod gym_trajectory;
 mod layers;

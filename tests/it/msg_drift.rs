@@ -21,6 +21,7 @@ fn registry() -> Registry {
         AgendaEvent,
         ActionCommand,
         DecisionState,
+        BehaviourReport,
         DiagnosticArray
     );
     t.registry().unwrap()
@@ -84,6 +85,51 @@ fn every_rust_message_matches_its_msg_file() {
         checked += 1;
     }
     assert_eq!(checked, reg.len(), "a Rust message has no .msg definition");
+}
+
+#[test]
+fn the_behaviour_action_matches_its_action_file() {
+    let mut t = Tracer::new(TracerConfig::default());
+    t.trace_simple_type::<BehaveGoal>().unwrap();
+    t.trace_simple_type::<BehaveResult>().unwrap();
+    t.trace_simple_type::<BehaveFeedback>().unwrap();
+    let reg = t.registry().unwrap();
+    let text = include_str!("../../msg/action/Behave.action");
+    let parts: Vec<&str> = text.split("\n---\n").collect();
+    assert_eq!(parts.len(), 3, "goal, result, feedback");
+    for (part, rust) in parts
+        .iter()
+        .zip(["BehaveGoal", "BehaveResult", "BehaveFeedback"])
+    {
+        let def = schema::parse("mini_decision_msgs/action/Behave", part).unwrap();
+        let Some(ContainerFormat::Struct(fields)) = reg.get(rust) else {
+            panic!("no struct {rust}");
+        };
+        let ours: Vec<(String, String)> = fields
+            .iter()
+            .map(|f| (f.name.clone(), format!("{:?}", f.value)))
+            .collect();
+        let file: Vec<(String, String)> = def
+            .fields
+            .iter()
+            .map(|f| (f.name.clone(), format!("{:?}", expected(&f.base, f.array))))
+            .collect();
+        assert_eq!(ours, file, "{rust} drifted from Behave.action");
+    }
+}
+
+#[test]
+fn behaviour_report_statuses_are_the_messages_constants() {
+    let statuses = constants("mini_decision_msgs/msg/BehaviourReport");
+    let ours = [
+        ("STATUS_RUNNING", BehaviourReport::STATUS_RUNNING),
+        ("STATUS_FINISHED", BehaviourReport::STATUS_FINISHED),
+        ("STATUS_REFUSED", BehaviourReport::STATUS_REFUSED),
+        ("STATUS_ABORTED", BehaviourReport::STATUS_ABORTED),
+        ("STATUS_CANCELED", BehaviourReport::STATUS_CANCELED),
+    ]
+    .map(|(n, v)| (n.to_string(), i64::from(v)));
+    assert_eq!(statuses, ours);
 }
 
 fn constants(full: &str) -> Vec<(String, i64)> {

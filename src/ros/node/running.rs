@@ -250,6 +250,7 @@ impl Running<'_> {
                         Input::Light(m) => rec.write(&t.light, now, m.header.stamp.as_nanos(), m),
                         Input::Touch(m) => rec.write(&t.touch, now, m.header.stamp.as_nanos(), m),
                         Input::Agenda(m) => rec.write(&t.agenda, now, m.header.stamp.as_nanos(), m),
+                        Input::Behaviour(m) => rec.write(&t.behaviour, now, now, m),
                     };
                     if let Err(e) = written {
                         tracing::error!("recording: {e}");

@@ -1,0 +1,254 @@
+//! Behaviour feedback in the decision loop: with reports from the behaviour
+//! layer the model credits what ran, a refused action is put aside, and a
+//! finished behaviour is a decision point. A scripted behaviour layer
+//! refuses some actions and starts others late.
+
+use mini_decision::decision::feedback::REFUSED_FOR_NS;
+use mini_decision::decision::*;
+use mini_decision::model::{Action, Model, ModelConfig};
+use mini_decision::msg::{self, BehaviourReport};
+use mini_decision::policy::{Decision, Policy, PolicyError, Situation, greedy};
+
+const S: i64 = 1_000_000_000;
+const TICK: i64 = S / 2;
+
+/// Values in a fixed order of preference (the first is best).
+struct Ranks(Vec<Action>, u32);
+
+impl Policy for Ranks {
+    fn name(&self) -> &str {
+        "ranks"
+    }
+    fn decide(&mut self, _: Situation<'_>) -> Result<Decision, PolicyError> {
+        let mut v = [0.0f32; Action::COUNT];
+        for (k, a) in self.0.iter().enumerate() {
+            v[a.index()] = 10.0 - k as f32;
+        }
+        Ok(Decision {
+            action: Action::ALL[greedy(&v)],
+            values: Some(v),
+        })
+    }
+    fn hold_steps(&self) -> u32 {
+        self.1
+    }
+}
+
+fn looped(prefs: &[Action], hold: u32, feedback: bool) -> DecisionLoop {
+    let mut l = DecisionLoop::new(
+        Model::new(ModelConfig::default()),
+        Box::new(Ranks(prefs.to_vec(), hold)),
+        InputConfig::default(),
+        None,
+    );
+    l.set_feedback(feedback);
+    l
+}
+
+fn report(cmd: &msg::ActionCommand, status: u8) -> Input {
+    Input::Behaviour(BehaviourReport {
+        tick: cmd.tick,
+        action: cmd.action,
+        action_name: cmd.action_name.clone(),
+        status,
+        ..Default::default()
+    })
+}
+
+/// A behaviour layer that refuses some actions, starts the others `delay`
+/// after their command and finishes each after `runs` of running.
+struct Layer {
+    refuses: Vec<Action>,
+    delay: i64,
+    runs: i64,
+    /// Reports due: (time, report).
+    due: Vec<(i64, Input)>,
+}
+
+impl Layer {
+    fn hear(&mut self, now: i64, cmd: &msg::ActionCommand) {
+        let a = action_of_code(cmd.action).unwrap();
+        if self.refuses.contains(&a) {
+            self.due
+                .push((now + 1, report(cmd, BehaviourReport::STATUS_REFUSED)));
+            return;
+        }
+        // A new command preempts the one running.
+        self.due.retain(|(_, r)| {
+            !matches!(r, Input::Behaviour(b) if b.status == BehaviourReport::STATUS_FINISHED)
+        });
+        let start = now + self.delay;
+        self.due
+            .push((start, report(cmd, BehaviourReport::STATUS_RUNNING)));
+        self.due.push((
+            start + self.runs,
+            report(cmd, BehaviourReport::STATUS_FINISHED),
+        ));
+    }
+
+    /// Delivers what is due by `now`, in time order.
+    fn deliver(&mut self, now: i64, l: &mut DecisionLoop) {
+        self.due.sort_by_key(|(t, _)| *t);
+        while self.due.first().is_some_and(|(t, _)| *t <= now) {
+            let (t, r) = self.due.remove(0);
+            l.inputs.receive(t, &r).unwrap();
+        }
+    }
+}
+
+#[test]
+fn without_feedback_the_command_is_credited_and_with_it_only_what_ran() {
+    // Commanded sleep, never reported: with feedback nothing ran, so the
+    // model steps as an idle Mini (wait) does.
+    let mut silent = looped(&[Action::Sleep], 1, true);
+    let mut idle = looped(&[Action::Wait], 1, false);
+    let mut commanded = looped(&[Action::Sleep], 1, false);
+    for k in 0..20 {
+        let (a, b, c) = (
+            silent.tick(k * TICK),
+            idle.tick(k * TICK),
+            commanded.tick(k * TICK),
+        );
+        assert_eq!(a.state.action_name, "sleep");
+        assert_eq!(a.state.processes, b.state.processes, "tick {k}");
+        if k > 0 {
+            assert_ne!(a.state.processes, c.state.processes, "tick {k}");
+        }
+    }
+    // Reported running from the first command on: credited as commanded.
+    let mut heard = looped(&[Action::Sleep], 1, true);
+    let mut commanded = looped(&[Action::Sleep], 1, false);
+    for k in 0..20 {
+        let a = heard.tick(k * TICK);
+        if let Some(cmd) = &a.command {
+            heard
+                .inputs
+                .receive(k * TICK + 1, &report(cmd, BehaviourReport::STATUS_RUNNING))
+                .unwrap();
+        }
+        assert_eq!(a.state.processes, commanded.tick(k * TICK).state.processes);
+    }
+}
+
+#[test]
+fn a_refused_action_is_put_aside_for_a_while_and_the_next_best_commanded() {
+    let mut l = looped(&[Action::PlayAlone, Action::Meditate], 1, true);
+    let mut layer = Layer {
+        refuses: vec![Action::PlayAlone],
+        delay: 1,
+        runs: 100 * S,
+        due: Vec::new(),
+    };
+    let mut commands = Vec::new();
+    let mut t = 0;
+    while t <= REFUSED_FOR_NS + 4 * S {
+        layer.deliver(t, &mut l);
+        let out = l.tick(t);
+        if let Some(cmd) = &out.command {
+            commands.push((t, cmd.action_name.clone()));
+            layer.hear(t, cmd);
+        }
+        t += TICK;
+    }
+    // Asked once, refused, then meditate until the refusal runs out, then
+    // asked (and refused) again: never every tick.
+    let names: Vec<&str> = commands.iter().map(|(_, n)| n.as_str()).collect();
+    assert_eq!(
+        names,
+        ["play_alone", "meditate", "play_alone", "meditate"],
+        "{commands:?}"
+    );
+    assert_eq!(commands[1].0, TICK);
+    assert_eq!(commands[2].0, REFUSED_FOR_NS + TICK);
+    // Put aside on every tick from 0.5 s to 10 s, and from 11 s to 14 s.
+    assert_eq!(l.counters.refused_substituted, 20 + 7);
+    assert_eq!(l.inputs.feedback.counts.refused, 2);
+    assert_eq!(l.inputs.feedback.running(), Some(Action::Meditate));
+}
+
+#[test]
+fn a_late_start_is_credited_from_when_it_ran_and_a_finish_ends_a_hold() {
+    // Held for 20 ticks (10 s), but the layer finishes each behaviour after
+    // 2 s: the next tick decides again and commands anew, even the same.
+    let mut l = looped(&[Action::Meditate], 20, true);
+    let mut layer = Layer {
+        refuses: vec![],
+        delay: 3 * TICK / 2, // starts during the second step after its command
+        runs: 2 * S,
+        due: Vec::new(),
+    };
+    let mut reference = looped(&[Action::Wait], 1, false);
+    let mut commands = Vec::new();
+    for k in 0..24 {
+        let t = k * TICK;
+        layer.deliver(t, &mut l);
+        let out = l.tick(t);
+        let idle = reference.tick(t);
+        if k <= 1 {
+            // Nothing ran in the first step: Mini was idle.
+            assert_eq!(out.state.processes, idle.state.processes, "tick {k}");
+        } else if k == 2 {
+            // Meditation started during the second.
+            assert_ne!(out.state.processes, idle.state.processes, "tick {k}");
+        }
+        if let Some(cmd) = &out.command {
+            commands.push(t);
+            layer.hear(t, cmd);
+        }
+    }
+    // Commanded at 0, finished at 0.75 + 2 s, decided again at the next
+    // tick (3 s), and so on every 3 s rather than every 10 s.
+    assert_eq!(commands, [0, 3 * S, 6 * S, 9 * S], "{commands:?}");
+    assert_eq!(l.inputs.feedback.counts.finished, 3);
+    assert_eq!(l.behaviours.summary().changes, 0);
+}
+
+#[test]
+fn a_report_of_an_unknown_action_or_status_is_refused_and_counted() {
+    let mut l = looped(&[Action::Talk], 1, true);
+    let out = l.tick(0);
+    let cmd = out.command.unwrap();
+    let mut bad = BehaviourReport {
+        tick: cmd.tick,
+        action: 42,
+        status: BehaviourReport::STATUS_RUNNING,
+        ..Default::default()
+    };
+    assert_eq!(
+        l.inputs.receive(1, &Input::Behaviour(bad.clone())),
+        Err(Rejection::UnknownConstant)
+    );
+    bad.action = cmd.action;
+    bad.status = 9;
+    assert_eq!(
+        l.inputs.receive(2, &Input::Behaviour(bad)),
+        Err(Rejection::UnknownConstant)
+    );
+    assert_eq!(l.inputs.rejected.unknown_constant, 2);
+    assert_eq!(l.inputs.feedback.running(), None);
+    assert_eq!(l.tick(TICK).state.action_name, "talk");
+}
+
+#[test]
+fn what_the_reports_left_standing_travels_in_a_recordings_start_state() {
+    let mut l = looped(&[Action::Talk], 1, true);
+    let cmd = l.tick(0).command.unwrap();
+    l.inputs
+        .receive(1, &report(&cmd, BehaviourReport::STATUS_RUNNING))
+        .unwrap();
+    let saved = l.snapshot("h");
+    let json = serde_json::to_string(&saved).unwrap();
+    let back: SavedState = serde_json::from_str(&json).unwrap();
+    let mut replayed = looped(&[Action::Talk], 1, false);
+    replayed.restore_recorded(&back);
+    assert!(replayed.inputs.feedback.on);
+    assert_eq!(replayed.inputs.feedback.running(), Some(Action::Talk));
+    assert_eq!(
+        replayed.tick(TICK).state.processes,
+        l.tick(TICK).state.processes
+    );
+    // A loop without feedback writes no feedback at all: older readers of
+    // the file are not surprised.
+    let plain = looped(&[Action::Talk], 1, false).snapshot("h");
+    assert!(!serde_json::to_string(&plain).unwrap().contains("feedback"));
+}
