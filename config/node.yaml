@@ -47,6 +47,12 @@ mini_decision:
     # heuristic (over at least 20 ticks), the previous policy is put back.
     policy_probation_s: 120.0
     policy_max_fallback_rate: 0.2
+    # The behaviour layer's mini_decision_msgs/action/Behave server (relative
+    # names move with the namespace): each command is sent to it as a goal,
+    # and the model credits what it reports ran (published on
+    # topics.behaviour). Empty: no feedback, each command is credited as
+    # performed (read at start).
+    behaviour_action: ""
     # Topic names before remapping (-r from:=to also works); relative, so that
     # the node's namespace (-r __ns:=/robot1) moves them.
     topics:
@@ -56,3 +62,4 @@ mini_decision:
       agenda: mini/agenda
       action: mini/decision/action
       state: mini/decision/state
+      behaviour: mini/decision/behaviour

@@ -9,11 +9,14 @@
 //! action is not commanded again for [`REFUSED_FOR_NS`], so that a layer
 //! that cannot do something now is not asked every tick.
 
-use crate::decision::inputs::Rejection;
 use crate::decision::{action_code, action_of_code};
 use crate::model::Action;
 use crate::msg::BehaviourReport;
 use serde::{Deserialize, Serialize};
+
+/// A report whose action or status is none of its message's constants.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct UnknownConstant;
 
 /// How long a refused or aborted action is left out of the decisions.
 pub const REFUSED_FOR_NS: i64 = 10_000_000_000;
@@ -48,10 +51,10 @@ pub struct Outcomes {
 }
 
 impl Feedback {
-    /// A report received at `now_ns`, or why it was refused (an unknown
-    /// action or status).
-    pub fn report(&mut self, now_ns: i64, r: &BehaviourReport) -> Result<(), Rejection> {
-        action_of_code(r.action).ok_or(Rejection::UnknownConstant)?;
+    /// A report received at `now_ns`, unless its action or status is
+    /// unknown.
+    pub fn report(&mut self, now_ns: i64, r: &BehaviourReport) -> Result<(), UnknownConstant> {
+        action_of_code(r.action).ok_or(UnknownConstant)?;
         let code = r.action;
         let this = |running: &Option<(u64, u8)>| *running == Some((r.tick, code));
         match r.status {
@@ -87,7 +90,7 @@ impl Feedback {
                     .push((code, now_ns.saturating_add(REFUSED_FOR_NS)));
                 self.ended = true;
             }
-            _ => return Err(Rejection::UnknownConstant),
+            _ => return Err(UnknownConstant),
         }
         Ok(())
     }

@@ -347,7 +347,10 @@ impl Inputs {
                 self.agenda.push_back(queued);
             }
             // Written by the node itself, at the time it heard the answer.
-            Input::Behaviour(m) => self.feedback.report(now_ns, m)?,
+            Input::Behaviour(m) => self
+                .feedback
+                .report(now_ns, m)
+                .map_err(|_| Rejection::UnknownConstant)?,
         }
         Ok(())
     }

@@ -62,7 +62,8 @@ impl Gaps {
 
 /// The diagnostics message after `tick`; `alarm` is a policy problem the
 /// node works around (a file refused at start, a rollback): an error until
-/// a valid policy is swapped in.
+/// a valid policy is swapped in. `server`: whether the behaviour action's
+/// server was found, when the node has one.
 pub fn diagnostics(
     node_name: &str,
     lp: &DecisionLoop,
@@ -70,11 +71,13 @@ pub fn diagnostics(
     gaps: &Gaps,
     tick: &TickOutput,
     alarm: Option<&str>,
+    server: Option<bool>,
 ) -> msg::DiagnosticArray {
     let s = &tick.state;
+    let no_server = server == Some(false);
     let level = if alarm.is_some() {
         msg::DiagnosticStatus::ERROR
-    } else if s.face_stale || s.light_stale || tick.fault.is_some() {
+    } else if s.face_stale || s.light_stale || tick.fault.is_some() || no_server {
         msg::DiagnosticStatus::WARN
     } else {
         msg::DiagnosticStatus::OK
@@ -95,9 +98,34 @@ pub fn diagnostics(
             if fault { " policy fault this tick" } else { "" }
         ),
     };
+    if no_server {
+        message = format!("{message}; no behaviour server: nothing is credited as run");
+    }
     if let Some(a) = alarm {
         message = format!("{message}; {a}");
     }
+    let f = &lp.inputs.feedback;
+    let feedback = match server {
+        None => vec![kv("behaviour_feedback", "off".into())],
+        Some(found) => vec![
+            kv(
+                "behaviour_feedback",
+                if found { "on" } else { "no server" }.into(),
+            ),
+            kv(
+                "behaviour_reported_running",
+                f.running().map_or(String::new(), |a| a.name().to_string()),
+            ),
+            kv("behaviours_finished", f.counts.finished.to_string()),
+            kv("behaviours_refused", f.counts.refused.to_string()),
+            kv("behaviours_aborted", f.counts.aborted.to_string()),
+            kv("behaviours_canceled", f.counts.canceled.to_string()),
+            kv(
+                "refused_decisions_replaced",
+                lp.counters.refused_substituted.to_string(),
+            ),
+        ],
+    };
     msg::DiagnosticArray {
         header: s.header.clone(),
         status: vec![msg::DiagnosticStatus {
@@ -143,7 +171,10 @@ pub fn diagnostics(
                     "deficit_limit_ticks",
                     lp.counters.deficit_limit_ticks.to_string(),
                 ),
-            ],
+            ]
+            .into_iter()
+            .chain(feedback)
+            .collect(),
         }],
     }
 }

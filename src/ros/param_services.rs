@@ -12,7 +12,13 @@ use std::sync::{Arc, Mutex};
 use tokio::sync::mpsc;
 
 /// Parameters that only take effect at start.
-const READ_ONLY: &[&str] = &["models_dir", "model_config", "state_file", "autostart"];
+const READ_ONLY: &[&str] = &[
+    "models_dir",
+    "model_config",
+    "state_file",
+    "autostart",
+    "behaviour_action",
+];
 
 /// A parameter that takes effect at start only: a live set is refused.
 pub fn is_read_only(name: &str) -> bool {

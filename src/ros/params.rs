@@ -47,6 +47,10 @@ pub struct NodeConfig {
     /// Configure and activate at start (no lifecycle manager needed); with
     /// false, wait unconfigured for `ros2 lifecycle set`. Read at start.
     pub autostart: bool,
+    /// The behaviour layer's `mini_decision_msgs/action/Behave` server:
+    /// commands go to it as goals and the model credits what it reports
+    /// ran. Empty: no feedback, each command is credited. Read at start.
+    pub behaviour_action: String,
     pub topics: Topics,
 }
 
@@ -73,6 +77,7 @@ impl Default for NodeConfig {
             policy_max_fallback_rate: 0.2,
             use_sim_time: false,
             autostart: true,
+            behaviour_action: String::new(),
             topics: Topics::default(),
         }
     }

@@ -30,6 +30,7 @@ domains! {
     CRASH = 177,
     SOAK = 178,
     STALLED_DISK = 179,
+    BEHAVIOUR_LAYER = 180,
 }
 
 #[test]

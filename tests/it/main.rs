@@ -9,6 +9,7 @@
 mod domains;
 
 mod bag;
+mod behaviour_layer;
 mod cartpole;
 mod cli;
 mod compare;

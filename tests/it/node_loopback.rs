@@ -29,14 +29,14 @@ use std::time::Duration;
 use tokio::sync::watch;
 use tokio::time::{sleep, timeout};
 
-fn temp_dir(tag: &str) -> PathBuf {
+pub(crate) fn temp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("mini-loopback-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
 }
 
-fn config(dir: &Path) -> NodeConfig {
+pub(crate) fn config(dir: &Path) -> NodeConfig {
     NodeConfig {
         tick_period_s: 0.1,
         // A loaded test machine can deschedule a tick for milliseconds; the
@@ -49,7 +49,7 @@ fn config(dir: &Path) -> NodeConfig {
     }
 }
 
-fn options(cfg: NodeConfig, domain_id: u16, max_ticks: Option<u64>) -> RunOptions {
+pub(crate) fn options(cfg: NodeConfig, domain_id: u16, max_ticks: Option<u64>) -> RunOptions {
     RunOptions {
         config: cfg,
         ros: RosArgs::default(),
@@ -76,7 +76,7 @@ fn tester(domain_id: u16) -> Node {
 
 /// Runs the node with `opts` beside `test`, which gets a tester node on the
 /// same domain; the node stops when the test ends. Returns its summary.
-fn beside_node<F, Fut>(opts: RunOptions, test: F) -> RunSummary
+pub(crate) fn beside_node<F, Fut>(opts: RunOptions, test: F) -> RunSummary
 where
     F: FnOnce(Node) -> Fut,
     Fut: std::future::Future<Output = ()>,
@@ -96,12 +96,12 @@ where
     })
 }
 
-fn name(n: &str) -> Name {
+pub(crate) fn name(n: &str) -> Name {
     Name::parse(n).unwrap()
 }
 
 /// A reliable reader of `topic` (depth 10), as the node's outputs are read.
-fn reader<D: serde::de::DeserializeOwned + 'static>(
+pub(crate) fn reader<D: serde::de::DeserializeOwned + 'static>(
     t: &mut Node,
     topic: &str,
     ty: (&str, &str),

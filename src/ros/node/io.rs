@@ -107,6 +107,9 @@ pub(super) struct Outputs {
     pub(super) action: Publisher<msg::ActionCommand>,
     pub(super) state: Publisher<msg::DecisionState>,
     pub(super) diagnostics: Publisher<msg::DiagnosticArray>,
+    /// What the behaviour layer reported, as the loop credited it (with a
+    /// behaviour action only).
+    pub(super) behaviour: Option<Publisher<msg::BehaviourReport>>,
 }
 
 impl Outputs {
@@ -115,6 +118,7 @@ impl Outputs {
         node: &mut ros2_client::Node,
         t: &Topics,
         diagnostics: &ros2_client::Name,
+        feedback: bool,
     ) -> Result<Outputs> {
         let name = dds::parse_name;
         Ok(Outputs {
@@ -122,6 +126,15 @@ impl Outputs {
             action: advertise(node, &name(&t.action)?, msg::ACTION_TYPE, command_qos())?,
             state: advertise(node, &name(&t.state)?, msg::STATE_TYPE, reliable_qos(10))?,
             diagnostics: advertise(node, diagnostics, msg::DIAGNOSTICS_TYPE, reliable_qos(10))?,
+            behaviour: match feedback {
+                true => Some(advertise(
+                    node,
+                    &name(&t.behaviour)?,
+                    msg::BEHAVIOUR_TYPE,
+                    reliable_qos(10),
+                )?),
+                false => None,
+            },
         })
     }
 }

@@ -6,6 +6,7 @@
 //! those lives in a module of its own; this one is the loop that joins them.
 
 use super::args::RosArgs;
+use super::behaviour::BehaviourClient;
 use super::dds::{self, DiscoveryRange};
 use super::distro;
 use super::lifecycle::{self, Lifecycle};
@@ -121,7 +122,8 @@ pub async fn run(
     // graph, and in recordings.
     let topics = cfg.topics.map(|n| opts.ros.remap(n, &namespace));
     let inputs = subscribe_inputs(&mut node, &topics)?;
-    let out = Outputs::advertise(&mut node, &topics, &name("/diagnostics")?)?;
+    let feedback = !cfg.behaviour_action.is_empty();
+    let out = Outputs::advertise(&mut node, &topics, &name("/diagnostics")?, feedback)?;
     let clock = match cfg.use_sim_time {
         true => Some(subscribe_clock(&mut node, &name("/clock")?)?),
         false => None,
@@ -131,10 +133,20 @@ pub async fn run(
     let (lifecycle_sv, transition_events) = LifecycleServices::new(&mut node, mapping)?;
     let parameter_sv = ParameterServices::new(&mut node, mapping)?;
     let replies = Replies::new(context.domain_participant(), &node, mapping);
+    let behaviour = match feedback {
+        true => Some(BehaviourClient::new(
+            &mut node,
+            context.domain_participant(),
+            &opts.ros.remap(&cfg.behaviour_action, &namespace),
+            mapping,
+        )?),
+        false => None,
+    };
 
     let mut lp = DecisionLoop::new(model, Box::new(policy), cfg.inputs(), Some(cfg.deadline()));
     lp.set_shadow(shadow.map(|s| Box::new(s) as Box<dyn Policy>));
     lp.set_tick_period(Duration::from_secs_f64(cfg.tick_period_s));
+    lp.set_feedback(feedback);
     let state_path = cfg.state_path();
     restore(&mut lp, &state_path, &model_hash, &say);
     say(
@@ -185,6 +197,7 @@ pub async fn run(
             topics,
             safe_sent: None,
             status_line: opts.status_line,
+            behaviour,
         },
         schedule: Schedule::new(&cfg),
         policy: PolicyWatch::started(restoring, alarm, shared),

@@ -8,6 +8,7 @@ use crate::bag::recorder::Recorder;
 use crate::clock::wall_ns;
 use crate::decision::{DecisionLoop, Input, TickOutput};
 use crate::msg::{self, Topics};
+use crate::ros::behaviour::BehaviourClient;
 use crate::ros::diagnostics::{Gaps, Latencies, diagnostics};
 use crate::ros::lifecycle::{self, Lifecycle};
 use crate::ros::param_services::Change;
@@ -48,6 +49,8 @@ pub(super) struct Ros<'a> {
     pub(super) safe_sent: Option<msg::ActionCommand>,
     /// Print a one-line status every tick.
     pub(super) status_line: bool,
+    /// The behaviour layer's action, when `behaviour_action` names one.
+    pub(super) behaviour: Option<BehaviourClient>,
 }
 
 /// When ticks, saves and diagnostics are due.
@@ -172,11 +175,15 @@ impl Running<'_> {
         if skipped > 0 {
             self.lp.skipped(skipped);
         }
+        self.behaviour_reports(tick_ns);
         let started = Instant::now();
         let tick = self.lp.tick(tick_ns);
         self.health.latencies.record(started.elapsed());
         self.judge_probation(tick.state.fallback);
         publish(&self.ros.out, &tick, &mut self.health.summary);
+        if let (Some(b), Some(cmd)) = (self.ros.behaviour.as_mut(), &tick.command) {
+            b.command(cmd);
+        }
         self.record_tick(&tick, tick_ns);
         if let Some(f) = &tick.fault {
             say(
@@ -188,6 +195,45 @@ impl Running<'_> {
             status_line(&tick.state);
         }
         self.save_and_report(&tick);
+    }
+
+    /// What the behaviour layer said since the last tick, taken (and
+    /// recorded, and published) at `now` so that it counts for the tick
+    /// about to run, in replay too.
+    fn behaviour_reports(&mut self, now: i64) {
+        let Some(b) = self.ros.behaviour.as_mut() else {
+            return;
+        };
+        let (reports, found) = b.poll();
+        if found {
+            let text = format!("behaviour action {}: server found", b.name);
+            (self.ros.say)(LogLevel::Info, &text);
+        }
+        for mut r in reports {
+            r.header = msg::Header::at(now, "");
+            if r.status == msg::BehaviourReport::STATUS_REFUSED {
+                let text = format!(
+                    "behaviour {} (tick {}) refused: {}",
+                    r.action_name, r.tick, r.message
+                );
+                (self.ros.say)(LogLevel::Warn, &text);
+            }
+            if let Some(p) = &self.ros.out.behaviour
+                && let Err(e) = p.publish(r.clone())
+            {
+                tracing::warn!("behaviour report not published: {e:?}");
+            }
+            let input = Input::Behaviour(r);
+            if let Some(rec) = self.persist.recorder.as_mut()
+                && let Input::Behaviour(m) = &input
+                && let Err(e) = rec.write(&self.ros.topics.behaviour, now, now, m)
+            {
+                tracing::error!("recording: {e}");
+            }
+            if let Err(why) = self.lp.inputs.receive(now, &input) {
+                tracing::debug!("behaviour report dropped: {why:?}");
+            }
+        }
     }
 
     /// The tick's outputs into the black-box recording, if one runs.
@@ -226,6 +272,7 @@ impl Running<'_> {
                 &self.health.gaps,
                 tick,
                 self.policy.alarm.as_deref(),
+                self.ros.behaviour.as_ref().map(|b| b.ready),
             );
             if let Err(e) = self.ros.out.diagnostics.publish(d) {
                 tracing::warn!("diagnostics not published: {e:?}");

@@ -143,6 +143,10 @@ impl Running<'_> {
             tracing::warn!("safe command not published: {e:?}");
         }
         self.ros.safe_sent = Some(again);
+        // The behaviour under way is stopped with the commands.
+        if let (Some(b), Some(none)) = (self.ros.behaviour.as_mut(), &self.ros.safe_sent) {
+            b.command(none);
+        }
         self.persist.saver.save(&self.lp, &self.persist.model_hash);
     }
 }
