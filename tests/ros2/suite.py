@@ -503,6 +503,72 @@ def simulated_time(args, peer, log):
     stop(proc)
 
 
+def behaviour_layer(args, peer, log):
+    """An rclpy behaviour layer serving mini_decision_msgs/action/Behave to a
+    node started with behaviour_action: it refuses the first action it is
+    asked for, runs each other one 0.6 s (ended early when the node cancels
+    it) and succeeds it. The node reports each outcome on
+    /mini/decision/behaviour and does not ask for the refused action again."""
+    from mini_decision_msgs.action import Behave
+    from mini_decision_msgs.msg import BehaviourReport
+    from rclpy.action import ActionServer, CancelResponse, GoalResponse
+    from rclpy.callback_groups import ReentrantCallbackGroup
+    from rclpy.executors import MultiThreadedExecutor
+
+    layer = rclpy.create_node("behaviour_layer")
+    refused, reports = [], []
+
+    def on_goal(goal):
+        if not refused:
+            refused.append(goal.action)
+        return GoalResponse.REJECT if goal.action == refused[0] else GoalResponse.ACCEPT
+
+    def execute(handle):
+        t0 = time.time()
+        while time.time() - t0 < 0.6:
+            if handle.is_cancel_requested:
+                handle.canceled()
+                return Behave.Result(message="canceled")
+            time.sleep(0.02)
+        handle.succeed()
+        return Behave.Result(message="done with %d" % handle.request.action)
+
+    server = ActionServer(layer, Behave, "/mini/behaviour", execute, goal_callback=on_goal,
+                          cancel_callback=lambda _: CancelResponse.ACCEPT,
+                          callback_group=ReentrantCallbackGroup())
+    layer.create_subscription(BehaviourReport, "/mini/decision/behaviour", reports.append, 100)
+    executor = MultiThreadedExecutor(num_threads=4)
+    executor.add_node(layer)
+    spin = threading.Thread(target=executor.spin, daemon=True)
+    spin.start()
+    since = peer.count(peer.commands)
+    proc = start(args, log, ["-r", "__node:=mini_behaved", "-p", "tick_period_s:=0.2",
+                             "-p", "behaviour_action:=mini/behaviour"])
+    node_seen(peer, "/mini_behaved")
+    time.sleep(8)
+    stop(proc)
+    executor.shutdown()
+    server.destroy()
+    layer.destroy_node()
+    with peer.lock:
+        commands = list(peer.commands[since:])
+    of = lambda status: [r for r in reports if r.status == status]
+    refusals = of(BehaviourReport.STATUS_REFUSED)
+    check("behaviour action: the refused goal is reported refused, once",
+          refused and len(refusals) == 1 and refusals[0].action == refused[0],
+          "refused %r, reports %r" % (refused, [(r.tick, r.action, r.status) for r in reports]))
+    again = [c.tick for c in commands if refusals and c.tick > refusals[0].tick
+             and c.action == refusals[0].action]
+    check("behaviour action: the refused action is not commanded again", not again,
+          "commanded again at ticks %r" % again)
+    check("behaviour action: accepted goals are reported running",
+          len(of(BehaviourReport.STATUS_RUNNING)) >= 2, repr(reports[:6]))
+    done = of(BehaviourReport.STATUS_FINISHED)
+    check("behaviour action: a goal the layer succeeded is reported finished, with its message",
+          any(r.message.startswith("done with") for r in done),
+          repr([(r.tick, r.status, r.message) for r in reports[:12]]))
+
+
 def bag_play(args, peer, log):
     """`ros2 bag play --clock` of a session this repository recorded (MCAP
     in rosbag2's layout) drives a node on simulated time through the bag's
@@ -619,6 +685,7 @@ def main():
     with open(os.path.join(args.work, "others-%s.log" % RMW), "w") as log:
         try:
             simulated_time(args, peer, log)
+            behaviour_layer(args, peer, log)
             if CLI:
                 bag_play(args, peer, log)
                 launch(log)

@@ -24,7 +24,10 @@ venv="$work/venv"
 pins="$root/tests/ros2/wheels/$distro.txt"
 [ -f "$pins" ] || { echo "no pins for '$distro' ($pins)"; exit 2; }
 
-if [ ! -f "$venv/.installed-$(sha256sum "$pins" | cut -c1-16)" ]; then
+# The venv is reused while the pins and the interface packages are unchanged.
+key=$(find "$pins" "$root/msg" "$root/tests/ros2/vision_msgs" -type f -print0 | sort -z |
+  xargs -0 cat | sha256sum | cut -c1-16)
+if [ ! -f "$venv/.installed-$key" ]; then
   rm -rf "$venv"
   python3 -m venv "$venv"
   "$venv/bin/pip" install --quiet --require-hashes -r "$pins"
@@ -45,7 +48,7 @@ if [ ! -f "$venv/.installed-$(sha256sum "$pins" | cut -c1-16)" ]; then
       PATH="$venv/bin:$PATH" cmake --build "$b" --target install >>"$b.log" 2>&1) ||
       { tail -40 "$b.log"; echo "building $pkg against the $distro wheels failed"; exit 1; }
   done
-  touch "$venv/.installed-$(sha256sum "$pins" | cut -c1-16)"
+  touch "$venv/.installed-$key"
 fi
 echo "rclpy $("$venv/bin/pip" show ros-rclpy | sed -n 's/^Version: //p') ($distro)," \
   "rmw_fastrtps_cpp $("$venv/bin/pip" show ros-rmw-fastrtps-cpp | sed -n 's/^Version: //p')," \
