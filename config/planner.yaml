@@ -39,3 +39,7 @@ hold_horizon: 450
 # dominant bonus: smaller gains are mostly the noise of few futures); a held
 # move must also die in fewer of them.
 min_advantage: 1.0
+# Steps each decision is held, every move scored held this long (1: the
+# article's per-step decisions). `sim --baseline planner --hold-steps N`
+# sets it to N, so that the planner under commitment plans for it.
+commit: 1

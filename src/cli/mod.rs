@@ -2,6 +2,7 @@
 
 mod bag;
 mod compare;
+mod frontier;
 mod node;
 mod policy;
 mod sim;
@@ -43,6 +44,9 @@ enum Command {
     /// Work with ONNX policy files.
     #[command(subcommand)]
     Policy(policy::PolicyCommand),
+    /// Tabulate and draw `sim --json` runs as changes per minute against
+    /// physiological well-being.
+    Frontier(frontier::FrontierArgs),
     /// Print the SHA-256 of the model configuration that policies record.
     ConfigHash(ModelArgs),
 }
@@ -111,6 +115,7 @@ pub fn run() -> Result<()> {
         Command::Train(args) => train::run(&args),
         Command::Compare(args) => compare::run(&args),
         Command::Policy(cmd) => policy::run(&cmd),
+        Command::Frontier(args) => frontier::run(&args),
         Command::ConfigHash(args) => {
             println!("{}", args.load()?.config_sha256());
             Ok(())

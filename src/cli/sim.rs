@@ -125,6 +125,8 @@ pub fn run(args: &SimArgs) -> Result<()> {
             if let Some(budget) = &args.planner_budget {
                 cfg = cfg.with_budget(budget)?;
             }
+            // Held, it plans knowing that its moves are held.
+            cfg.commit = args.hold_steps.unwrap_or(cfg.commit);
             let what = cfg.to_string();
             (Box::new(Planner::new(cfg, args.seed)), what)
         }
@@ -133,7 +135,7 @@ pub fn run(args: &SimArgs) -> Result<()> {
     };
     let hold_steps = args.hold_steps.unwrap_or_else(|| policy.hold_steps());
     let what = if hold_steps > 1 {
-        policy = Box::new(Held::new(policy, hold_steps));
+        policy = Box::new(Held::new(policy, hold_steps, &model));
         format!("{what}; each decision held {hold_steps} steps")
     } else {
         what

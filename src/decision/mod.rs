@@ -17,7 +17,7 @@ pub use inputs::{Input, InputConfig, Inputs, QueuedEvent, Rejected, Rejection};
 pub use persist::{InvalidState, SavedState, StateFileError};
 
 use crate::env::{Behaviours, social_wellbeing};
-use crate::model::{Action, Derived, Model, Observation, Process, State, agenda_arrived};
+use crate::model::{Action, Derived, Model, Observation, Process, State};
 use crate::msg;
 use crate::policy::{Heuristic, Policy, Situation};
 use std::time::{Duration, Instant};
@@ -233,17 +233,18 @@ impl DecisionLoop {
             deficit_limit = t.death;
         }
         let obs = self.model.observe(&self.state, &self.derived);
-        let arrived = self
-            .last_obs
-            .replace(obs)
-            .is_some_and(|b| agenda_arrived(&b, &obs));
+        let before = self.last_obs.replace(obs);
+        let held_ends = match (&self.holding, before) {
+            (Some((a, _)), Some(b)) => self.model.hold_ends(&b, &obs, *a),
+            _ => false,
+        };
         // A behaviour that ended is a reason to decide again, and its next
         // command goes out even when it repeats the last one.
         let ended = self.inputs.feedback.take_ended();
         if ended {
             self.commanded = None;
         }
-        let (action, values, fault) = match self.hold_on(arrived || ended) {
+        let (action, values, fault) = match self.hold_on(held_ends || ended) {
             Some(held) => (held, None, None),
             None => {
                 let (action, values, fault) = self.decide(&obs);
@@ -363,12 +364,13 @@ impl DecisionLoop {
     }
 
     /// The held action, while a committed policy's decision still runs: it
-    /// runs its `hold_steps` ticks unless an agenda event arrives (a reason
-    /// to decide again that a person accepts) or replay forces a fallback.
-    fn hold_on(&mut self, event_arrived: bool) -> Option<Action> {
+    /// runs its `hold_steps` ticks unless it ends for a reason a person
+    /// accepts ([`Model::hold_ends`], or the behaviour layer said it ended)
+    /// or replay forces a fallback.
+    fn hold_on(&mut self, ends: bool) -> Option<Action> {
         let every = self.policy.hold_steps();
         match &mut self.holding {
-            Some((a, n)) if *n < every && !event_arrived && self.forced_fallback.is_none() => {
+            Some((a, n)) if *n < every && !ends && self.forced_fallback.is_none() => {
                 *n += 1;
                 Some(*a)
             }

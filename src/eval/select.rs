@@ -58,7 +58,7 @@ pub fn select(
             let mut env = Env::new(model.clone(), sim.clone(), episodes.options);
             // Each file as it will run: held as long as it says.
             let hold = c.policy.hold_steps();
-            let mut policy = Held::new(&mut c.policy, hold);
+            let mut policy = Held::new(&mut c.policy, hold, model);
             let played = run_episodes(
                 &mut env,
                 &mut policy,

@@ -1,11 +1,13 @@
-//! Figures as PNG files, drawn with plotters: the font they share, and the
-//! picture of one session ([`session`]). The comparison's figures live with
+//! Figures as PNG files, drawn with plotters: the font they share, the
+//! picture of one session ([`session`]) and the frontier of calm against
+//! well-being ([`frontier`]). The comparison's figures live with
 //! the comparison (`compare::plot`).
 //!
 //! Text is drawn in DejaVu Sans, embedded in the binary (the `dejavu`
 //! crate), so figures need no system font; `--font` or `MINI_DECISION_FONT`
 //! picks another TrueType file.
 
+pub mod frontier;
 pub mod session;
 
 use anyhow::{Context, Result, anyhow, bail};

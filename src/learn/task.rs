@@ -2,7 +2,7 @@
 //! the algorithms against public results.
 
 use crate::env::{Env, EpisodeSummary};
-use crate::model::{Action, OBS_SIZE, agenda_arrived};
+use crate::model::{Action, OBS_SIZE};
 use crate::policy::mask::ActionMask;
 
 /// One step of a task.
@@ -98,7 +98,7 @@ impl Task for MiniTask {
     fn step(&mut self, action: usize) -> TaskStep {
         let action = Action::from_index(action).expect("the learner picks one of the ten actions");
         let mut reward = 0.0;
-        let before = self.env.observation();
+        let mut before = self.env.observation();
         for _ in 0..self.repeat.max(1) {
             let s = self
                 .env
@@ -115,10 +115,12 @@ impl Task for MiniTask {
                     metrics: s.info.episode,
                 };
             }
-            // As on the robot: an agenda event is decided when it arrives.
-            if agenda_arrived(&before, &s.observation) {
+            // As on the robot: a behaviour ends early for a reason a person
+            // accepts, and the policy decides again.
+            if self.env.model().hold_ends(&before, &s.observation, action) {
                 break;
             }
+            before = s.observation;
         }
         TaskStep {
             obs: self.env.observation().to_vec(),

@@ -61,7 +61,7 @@ impl Validator {
     /// Plays the policy file `bytes` (written after `episode` episodes).
     pub fn check(&mut self, episode: u32, bytes: Vec<u8>) -> Result<&Checked, PolicyError> {
         let policy = OnnxPolicy::from_bytes(&bytes, &format!("checkpoint {episode}"))?;
-        let mut policy = Held::new(policy, self.hold);
+        let mut policy = Held::new(policy, self.hold, self.env.model());
         let played = run_episodes(
             &mut self.env,
             &mut policy,

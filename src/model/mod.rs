@@ -5,8 +5,11 @@
 //! simulator or the robot), so the simulator, the trainer, the node and bag
 //! replay all step this same code.
 
+mod commitment;
 pub mod config;
 mod types;
+
+pub use commitment::{CRITICAL_MOTIVATION, agenda_arrived};
 
 pub use crate::config::ConfigError;
 pub use config::{ModelConfig, RewardKind, Weighting};
@@ -18,13 +21,6 @@ pub use types::{
 pub const OBS_SIZE: usize = 11;
 /// The policy input: 7 motivations, light, user, agenda kind, agenda priority.
 pub type Observation = [f32; OBS_SIZE];
-
-/// An agenda event arrived between two observations (a pending event, and
-/// not the one pending before): the reason a held decision is decided
-/// again before its hold ends, in training, the simulator and the node.
-pub fn agenda_arrived(before: &Observation, now: &Observation) -> bool {
-    now[9] != 0.0 && (now[9], now[10]) != (before[9], before[10])
-}
 
 const NP: usize = Process::COUNT;
 const NA: usize = Action::COUNT;

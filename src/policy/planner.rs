@@ -36,8 +36,17 @@ pub struct PlannerConfig {
     /// How much better than the rollout policy's own action, on average over
     /// the same futures, another move must score to be chosen.
     pub min_advantage: f64,
+    /// Steps each decision is held (the planner under commitment, as `sim
+    /// --hold-steps` runs it): every move is scored held this long, and the
+    /// rollout policy's decisions after it too.
+    #[serde(default = "one")]
+    pub commit: u32,
     /// The baseline that acts after the candidate (not the planner).
     pub rollout_policy: String,
+}
+
+fn one() -> u32 {
+    1
 }
 
 /// Bounds that keep a mistyped budget from running for days.
@@ -95,6 +104,7 @@ impl PlannerConfig {
             ("rollouts", self.rollouts, MAX_ROLLOUTS),
             ("horizon", self.horizon, MAX_HORIZON),
             ("hold_horizon", self.hold_horizon, MAX_HORIZON),
+            ("commit", self.commit, 100),
         ] {
             if !(1..=max).contains(&v) {
                 c.fail(
@@ -188,7 +198,9 @@ impl Planner {
             // The rollout policy sees every step (some keep state); a held
             // action gives way to it once it stops acting on anything.
             let next = policy.act(&step.observation);
-            if t + 1 >= first.steps || is_noop(env.model(), env.state(), action) {
+            let commit = self.config.commit.max(1);
+            let decides = t + 1 >= first.steps && (t + 1 - first.steps) % commit == 0;
+            if decides || is_noop(env.model(), env.state(), action) {
                 action = next;
             }
         }
@@ -242,9 +254,10 @@ fn candidates(
     own: Action,
     c: &PlannerConfig,
 ) -> Vec<(Candidate, Vec<Candidate>)> {
+    // "Once" is one decision: `commit` steps under commitment.
     let once = |action| Candidate {
         action,
-        steps: 1,
+        steps: c.commit.max(1),
         horizon: c.horizon,
     };
     let mut singles = Vec::new();
@@ -332,7 +345,7 @@ impl Planner {
         // long futures and costs reward: docs/decisions/0012-planner.md).
         let mut best = (own, self.config.min_advantage);
         for (_, ms) in &groups {
-            let held = ms[0].steps > 1;
+            let held = ms[0].steps > self.config.commit.max(1);
             let reference = per_move.next().expect("one chunk per move");
             let deaths = |r: &[(f64, bool)]| r.iter().filter(|x| x.1).count();
             for (m, r) in ms.iter().zip(per_move.by_ref()) {
@@ -355,7 +368,11 @@ impl std::fmt::Display for PlannerConfig {
             f,
             "{} rollouts x {} steps, held x {}, then {}",
             self.rollouts, self.horizon, self.hold_horizon, self.rollout_policy
-        )
+        )?;
+        if self.commit > 1 {
+            write!(f, ", every move held {} steps", self.commit)?;
+        }
+        Ok(())
     }
 }
 
@@ -443,5 +460,27 @@ mod tests {
         assert_eq!(groups.len(), 2);
         dark.light = 50.0;
         assert_eq!(candidates(&model, &dark, Action::PlayAlone, &c).len(), 1);
+    }
+
+    #[test]
+    fn under_commitment_every_move_is_scored_held() {
+        let model = Model::default();
+        let c = PlannerConfig {
+            commit: 6,
+            ..PlannerConfig::default()
+        };
+        assert_eq!(PlannerConfig::default().commit, 1);
+        let state = model.state_with_deficits([30.0; 7], 50.0, 50.0);
+        let groups = candidates(&model, &state, Action::PlayAlone, &c);
+        assert_eq!(groups.len(), 1);
+        let (own, others) = &groups[0];
+        assert_eq!(own.steps, 6);
+        assert!(others.iter().all(|m| m.steps == 6), "{others:?}");
+        assert!(c.to_string().ends_with("every move held 6 steps"), "{c}");
+        let bad = PlannerConfig::from_yaml(
+            &DEFAULT_PLANNER_YAML.replace("commit: 1", "commit: 0"),
+            "test",
+        );
+        assert!(bad.is_err());
     }
 }

@@ -552,7 +552,7 @@ impl Policy for Committed {
     fn decide(&mut self, _: Situation<'_>) -> Result<Decision, PolicyError> {
         let n = self.0.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
         Ok(Decision::action(
-            [Action::Talk, Action::Sleep][n as usize % 2],
+            [Action::PlayAlone, Action::Sleep][n as usize % 2],
         ))
     }
     fn hold_steps(&self) -> u32 {
@@ -569,12 +569,12 @@ fn a_committed_policy_decides_every_hold_and_again_when_an_agenda_event_arrives(
         ran.push(l.tick(k * S / 2).state.action_name);
     }
     assert_eq!(ran[..4], ["sleep"; 4]);
-    assert_eq!(ran[4..8], ["talk"; 4]);
+    assert_eq!(ran[4..8], ["play_alone"; 4]);
     assert_eq!(ran[8], "sleep");
     assert_eq!(decisions.load(std::sync::atomic::Ordering::SeqCst), 3);
     // An agenda event mid-hold is a reason to decide again at once.
     l.inputs.receive(9 * S / 2, &agenda(2, 3)).unwrap();
-    assert_eq!(l.tick(5 * S).state.action_name, "talk");
+    assert_eq!(l.tick(5 * S).state.action_name, "play_alone");
     assert_eq!(decisions.load(std::sync::atomic::Ordering::SeqCst), 4);
     assert_eq!(l.behaviours.summary().changes, 3);
 }

@@ -12,6 +12,7 @@ mod bag;
 mod behaviour_layer;
 mod cartpole;
 mod cli;
+mod commitment;
 mod compare;
 mod config;
 mod crash;

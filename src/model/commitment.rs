@@ -1,0 +1,69 @@
+//! When a held decision ends before its hold runs out: for a reason a
+//! person accepts, read from two consecutive observations alone (so that
+//! training, the simulator and the node end holds alike). A behaviour ends
+//! when
+//! - an agenda event arrives;
+//! - it can no longer act: the user it needs left, or the light came on
+//!   during sleep;
+//! - what it was for is done: `call_user` once the user came, an agenda
+//!   action once its event is served. (Ending a behaviour when its need is
+//!   met was tried and dropped: the shipped policy tops up needs that are
+//!   all but met, so nearly every hold ended at once, at 99 changes a
+//!   minute.)
+//! - another need turns critical: a motivation it does not serve crosses
+//!   [`CRITICAL_MOTIVATION`].
+
+use super::{Action, Model, Need, Observation, Process};
+
+/// A motivation (0..100, the observation's scale) at or above this is
+/// critical: a behaviour serving another need breaks off when one crosses
+/// it.
+pub const CRITICAL_MOTIVATION: f32 = 50.0;
+
+/// An effect smaller than this per step is a side effect, not what the
+/// action is for (sleep's energy, meditation's).
+const MAIN_EFFECT: f64 = 1.0;
+
+/// An agenda event arrived between two observations (a pending event, and
+/// not the one pending before).
+pub fn agenda_arrived(before: &Observation, now: &Observation) -> bool {
+    now[9] != 0.0 && (now[9], now[10]) != (before[9], before[10])
+}
+
+impl Model {
+    /// The processes `a` is for, with its effect on each per step: those it
+    /// moves towards their ideal by at least [`MAIN_EFFECT`].
+    fn served(&self, a: Action) -> impl Iterator<Item = (usize, f64)> + '_ {
+        Process::ALL.into_iter().filter_map(move |p| {
+            let e = self.effect(a, p);
+            let towards = if self.ideal(p) >= 50.0 { e } else { -e };
+            (towards >= MAIN_EFFECT).then_some((p.index(), e.abs()))
+        })
+    }
+
+    /// Whether `held`, held from `before` to `now` (consecutive ticks),
+    /// should end now: see the module's reasons.
+    pub fn hold_ends(&self, before: &Observation, now: &Observation, held: Action) -> bool {
+        if agenda_arrived(before, now) {
+            return true;
+        }
+        let (lit, user) = (now[7] != 0.0, now[8] != 0.0);
+        let cannot = match self.needs(held) {
+            Need::None => false,
+            Need::User => !user,
+            Need::Dark => lit,
+        };
+        let served: Vec<(usize, f64)> = self.served(held).collect();
+        let done = match held {
+            Action::CallUser => user && before[8] == 0.0,
+            _ if self.clears(held).is_some() => now[9] == 0.0 && before[9] != 0.0,
+            _ => false,
+        };
+        let critical = (0..Process::COUNT).any(|i| {
+            !served.iter().any(|&(s, _)| s == i)
+                && before[i] < CRITICAL_MOTIVATION
+                && now[i] >= CRITICAL_MOTIVATION
+        });
+        cannot || done || critical
+    }
+}

@@ -1,0 +1,142 @@
+//! When a held decision ends early: the reasons a person accepts, read from
+//! two consecutive observations (training, the simulator and the node share
+//! them), and the frontier that `sim --hold-steps` runs are drawn on.
+
+use mini_decision::model::{Action, CRITICAL_MOTIVATION, Model, ModelConfig, Observation};
+use std::process::Command;
+
+fn model() -> Model {
+    Model::new(ModelConfig::default())
+}
+
+/// Motivations all low, lit, the user present, no agenda event.
+fn calm() -> Observation {
+    let mut o = [5.0f32; 11];
+    o[7] = 1.0;
+    o[8] = 1.0;
+    o[9] = 0.0;
+    o[10] = 0.0;
+    o
+}
+
+#[test]
+fn a_hold_runs_on_in_a_quiet_world() {
+    let m = model();
+    for a in Action::ALL {
+        // Sleep cannot act in the light (below).
+        assert_eq!(m.hold_ends(&calm(), &calm(), a), a == Action::Sleep, "{a}");
+    }
+}
+
+#[test]
+fn an_agenda_event_ends_any_hold() {
+    let m = model();
+    let mut now = calm();
+    now[9] = 1.0;
+    now[10] = 3.0;
+    assert!(m.hold_ends(&calm(), &now, Action::PlayAlone));
+    // Still the same event a tick later: no new reason.
+    assert!(!m.hold_ends(&now, &now, Action::PlayAlone));
+}
+
+#[test]
+fn a_behaviour_that_can_no_longer_act_ends() {
+    let m = model();
+    let mut gone = calm();
+    gone[8] = 0.0;
+    assert!(m.hold_ends(&calm(), &gone, Action::PlayWithUser));
+    assert!(!m.hold_ends(&calm(), &gone, Action::PlayAlone));
+    let mut dark = calm();
+    dark[7] = 0.0;
+    let mut lit = dark;
+    lit[7] = 1.0;
+    assert!(!m.hold_ends(&dark, &dark, Action::Sleep));
+    assert!(m.hold_ends(&dark, &lit, Action::Sleep));
+}
+
+#[test]
+fn done_ends_a_call_when_the_user_comes_and_an_agenda_action_once_served() {
+    let m = model();
+    let mut alone = calm();
+    alone[8] = 0.0;
+    assert!(m.hold_ends(&alone, &calm(), Action::CallUser));
+    let mut pending = calm();
+    pending[9] = 1.0;
+    pending[10] = 2.0;
+    assert!(m.hold_ends(&pending, &calm(), Action::PlannedActivity));
+    assert!(!m.hold_ends(&pending, &pending, Action::PlannedActivity));
+}
+
+#[test]
+fn another_need_turning_critical_ends_a_hold_but_the_one_served_does_not() {
+    let m = model();
+    let (mut before, mut now) = (calm(), calm());
+    // Index 5 is stress; meditation serves it, play_alone does not.
+    before[5] = CRITICAL_MOTIVATION - 1.0;
+    now[5] = CRITICAL_MOTIVATION + 1.0;
+    assert!(m.hold_ends(&before, &now, Action::PlayAlone));
+    assert!(!m.hold_ends(&before, &now, Action::Meditate));
+    // Already critical: no new reason.
+    assert!(!m.hold_ends(&now, &now, Action::PlayAlone));
+}
+
+fn sim(args: &[&str]) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_mini-decision"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8(o.stdout).unwrap()
+}
+
+#[test]
+fn the_frontier_tabulates_and_draws_sim_runs() {
+    let dir = std::env::temp_dir().join(format!("mini-frontier-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut runs = Vec::new();
+    for hold in ["1", "6"] {
+        let json = sim(&[
+            "sim",
+            "--episodes",
+            "3",
+            "--seed",
+            "7",
+            "--hold-steps",
+            hold,
+            "--json",
+        ]);
+        let path = dir.join(format!("rainbow-{hold}.json"));
+        std::fs::write(&path, json).unwrap();
+        runs.push(format!("rainbow={}", path.display()));
+    }
+    let png = dir.join("frontier.png");
+    let mut args = vec![
+        "frontier".to_string(),
+        "--out".into(),
+        png.display().to_string(),
+    ];
+    args.extend(runs);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let table = sim(&args);
+    let rows: Vec<&str> = table
+        .lines()
+        .filter(|l| l.starts_with("| rainbow"))
+        .collect();
+    assert_eq!(rows.len(), 2, "{table}");
+    let cpm = |row: &str| -> f64 { row.split('|').nth(6).unwrap().trim().parse().unwrap() };
+    // Held 6 ticks, the policy changes behaviour far less often.
+    assert!(cpm(rows[1]) < cpm(rows[0]) / 3.0, "{table}");
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    // Not a sim report: a clear error naming the file.
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, "{}").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_mini-decision"))
+        .args(["frontier", bad.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("bad.json") && e.contains("sim --json"), "{e}");
+    std::fs::remove_dir_all(dir).ok();
+}
