@@ -77,7 +77,9 @@ mod tests {
 
         fn decide(&mut self, _: Situation<'_>) -> Result<Decision, PolicyError> {
             self.0 += 1;
-            Ok(Decision::action([Action::PlayAlone, Action::Wait][self.0 % 2]))
+            Ok(Decision::action(
+                [Action::PlayAlone, Action::Wait][self.0 % 2],
+            ))
         }
     }
 

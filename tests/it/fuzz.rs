@@ -132,6 +132,18 @@ fn subscribed_messages_decode_or_refuse() {
     fuzz("agenda", &agenda, n, |b| {
         let _ = cdr::decode::<msg::AgendaEvent>(b);
     });
+    let report = cdr::encode(&msg::BehaviourReport {
+        tick: 42,
+        action: msg::ActionCommand::ACTION_TALK,
+        action_name: "talk".into(),
+        status: msg::BehaviourReport::STATUS_REFUSED,
+        message: "the user is busy".into(),
+        ..Default::default()
+    });
+    corpus("cdr_inputs", &[5], std::slice::from_ref(&report));
+    fuzz("behaviour report", &[report], n, |b| {
+        let _ = cdr::decode::<msg::BehaviourReport>(b);
+    });
 }
 
 #[test]
