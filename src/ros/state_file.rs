@@ -177,12 +177,14 @@ mod tests {
         let saved = SavedState::load(&path).unwrap();
         assert_eq!(saved.tick, lp.tick_count());
         assert_eq!(saved.model_config_sha256, "hash");
+        std::fs::remove_dir_all(path.parent().unwrap()).ok();
     }
 
     #[test]
     fn a_failed_save_is_reported_once() {
         // A file where the state's folder should be.
-        let blocker = fresh_dir("failed").join("not a folder");
+        let dir = fresh_dir("failed");
+        let blocker = dir.join("not a folder");
         std::fs::write(&blocker, b"").unwrap();
         let path = blocker.join("state.json");
         let lp = a_loop();
@@ -199,5 +201,6 @@ mod tests {
         assert!(failure.contains("not a folder"), "{failure}");
         assert_eq!(saver.take_failure(), None);
         assert!(saver.finish(&lp, "hash").is_err());
+        std::fs::remove_dir_all(dir).ok();
     }
 }

@@ -419,6 +419,7 @@ fn an_absurd_chunk_size_is_an_error_not_an_abort() {
             Ok(truncated) => assert!(truncated.is_some(), "{claim}: read as whole"),
         }
     }
+    std::fs::remove_file(path).ok();
 }
 
 /// The bag's `rosbag2` metadata names the distribution this build speaks.
@@ -443,4 +444,5 @@ fn bags_record_the_distribution_of_the_build() {
         "{:?}",
         String::from_utf8_lossy(after)
     );
+    std::fs::remove_file(path).ok();
 }

@@ -9,7 +9,7 @@ use mini_decision::learn::metrics_csv::{MetricsRow, MetricsWriter};
 use mini_decision::learn::run::{Last10, RunSummary};
 use mini_decision::model::Model;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 fn bin(args: &[&str]) -> Output {
@@ -28,11 +28,8 @@ fn ok(o: Output) -> Output {
     o
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mini-decision-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn scratch(name: &str) -> crate::scratch::Scratch {
+    crate::scratch::Scratch::new(&format!("mini-decision-{name}"))
 }
 
 fn sweep(algos: &[Algo], runs: u32, episodes: u32) -> Sweep {

@@ -7,6 +7,7 @@
 //! and are run by hand (`docs/cartpole.md`).
 
 mod domains;
+mod scratch;
 
 mod bag;
 mod behaviour_layer;

@@ -8,19 +8,12 @@ use mini_decision::compare::sweep::{self, Children};
 use mini_decision::learn::algo::Algo;
 use mini_decision::model::Model;
 use mini_decision::world::SimConfig;
-use std::path::PathBuf;
 use std::process::Command;
 use std::sync::atomic::AtomicBool;
 
-fn scratch(name: &str) -> PathBuf {
+fn scratch(name: &str) -> crate::scratch::Scratch {
     // A space and a quote in the path: the plan must still be runnable.
-    let d = std::env::temp_dir().join(format!(
-        "mini-decision sweep's {name}-{}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    crate::scratch::Scratch::new(&format!("mini-decision sweep's {name}"))
 }
 
 fn tiny_sweep() -> Sweep {
