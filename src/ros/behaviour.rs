@@ -29,6 +29,10 @@ impl ros2_client::Message for BehaveFeedback {}
 /// refused.
 pub const ANSWER_WITHIN: Duration = Duration::from_secs(2);
 
+/// Goals kept waiting for their end: a server that never ends replaced
+/// goals must not grow the list for the life of the node.
+const GOALS_KEPT: usize = 16;
+
 struct Goal {
     id: GoalId,
     /// The goal request, until answered.
@@ -146,14 +150,19 @@ impl BehaviourClient {
             agenda_id: cmd.agenda_id.clone(),
         };
         match self.client.send_goal(goal) {
-            Ok((request, id)) => self.goals.push(Goal {
-                id,
-                request: Some(request),
-                result: None,
-                cmd: cmd.clone(),
-                sent: Instant::now(),
-                reported: 0,
-            }),
+            Ok((request, id)) => {
+                if self.goals.len() >= GOALS_KEPT {
+                    self.goals.remove(0);
+                }
+                self.goals.push(Goal {
+                    id,
+                    request: Some(request),
+                    result: None,
+                    cmd: cmd.clone(),
+                    sent: Instant::now(),
+                    reported: 0,
+                });
+            }
             Err(e) => tracing::warn!("behaviour action {}: goal not sent: {e:?}", self.name),
         }
     }
