@@ -31,14 +31,12 @@ pub fn agenda_arrived(before: &Observation, now: &Observation) -> bool {
 }
 
 impl Model {
-    /// The processes `a` is for, with its effect on each per step: those it
-    /// moves towards their ideal by at least [`MAIN_EFFECT`].
-    fn served(&self, a: Action) -> impl Iterator<Item = (usize, f64)> + '_ {
-        Process::ALL.into_iter().filter_map(move |p| {
-            let e = self.effect(a, p);
-            let towards = if self.ideal(p) >= 50.0 { e } else { -e };
-            (towards >= MAIN_EFFECT).then_some((p.index(), e.abs()))
-        })
+    /// Whether `a` is for process `p`: it moves it towards its ideal by at
+    /// least [`MAIN_EFFECT`] a step.
+    fn serves(&self, a: Action, p: Process) -> bool {
+        let e = self.effect(a, p);
+        let towards = if self.ideal(p) >= 50.0 { e } else { -e };
+        towards >= MAIN_EFFECT
     }
 
     /// Whether `held`, held from `before` to `now` (consecutive ticks),
@@ -53,14 +51,15 @@ impl Model {
             Need::User => !user,
             Need::Dark => lit,
         };
-        let served: Vec<(usize, f64)> = self.served(held).collect();
         let done = match held {
             Action::CallUser => user && before[8] == 0.0,
             _ if self.clears(held).is_some() => now[9] == 0.0 && before[9] != 0.0,
             _ => false,
         };
-        let critical = (0..Process::COUNT).any(|i| {
-            !served.iter().any(|&(s, _)| s == i)
+        // Called every step in training: no allocation here.
+        let critical = Process::ALL.into_iter().any(|p| {
+            let i = p.index();
+            !self.serves(held, p)
                 && before[i] < CRITICAL_MOTIVATION
                 && now[i] >= CRITICAL_MOTIVATION
         });

@@ -182,6 +182,7 @@ impl Planner {
         let mut env = root.clone();
         let mut policy = self.rollout_policy(env.model(), seed);
         let (mut ret, mut weight, mut action) = (0.0, 1.0, first.action);
+        let commit = self.config.commit;
         for t in 0..first.horizon {
             // A fresh stream per step: the world's draws at step t are the
             // same for every candidate even where their actions drew a
@@ -198,7 +199,6 @@ impl Planner {
             // The rollout policy sees every step (some keep state); a held
             // action gives way to it once it stops acting on anything.
             let next = policy.act(&step.observation);
-            let commit = self.config.commit.max(1);
             let decides = t + 1 >= first.steps && (t + 1 - first.steps) % commit == 0;
             if decides || is_noop(env.model(), env.state(), action) {
                 action = next;

@@ -27,6 +27,22 @@ fn registry() -> Registry {
     t.registry().unwrap()
 }
 
+/// A Rust struct's fields as (name, format).
+fn rust_fields(fields: &[serde_reflection::Named<Format>]) -> Vec<(String, String)> {
+    fields
+        .iter()
+        .map(|f| (f.name.clone(), format!("{:?}", f.value)))
+        .collect()
+}
+
+/// A parsed definition's fields as (name, the format its Rust type must have).
+fn msg_fields(def: &schema::MsgDef) -> Vec<(String, String)> {
+    def.fields
+        .iter()
+        .map(|f| (f.name.clone(), format!("{:?}", expected(&f.base, f.array))))
+        .collect()
+}
+
 fn short(full: &str) -> &str {
     full.rsplit('/').next().unwrap()
 }
@@ -69,15 +85,7 @@ fn every_rust_message_matches_its_msg_file() {
         let Some(ContainerFormat::Struct(fields)) = reg.get(short(full)) else {
             panic!("{full} has no Rust struct {}", short(full));
         };
-        let rust: Vec<(String, String)> = fields
-            .iter()
-            .map(|f| (f.name.clone(), format!("{:?}", f.value)))
-            .collect();
-        let msg: Vec<(String, String)> = def
-            .fields
-            .iter()
-            .map(|f| (f.name.clone(), format!("{:?}", expected(&f.base, f.array))))
-            .collect();
+        let (rust, msg) = (rust_fields(fields), msg_fields(&def));
         assert_eq!(
             rust, msg,
             "{full}: the Rust type (left) drifted from the .msg"
@@ -105,16 +113,11 @@ fn the_behaviour_action_matches_its_action_file() {
         let Some(ContainerFormat::Struct(fields)) = reg.get(rust) else {
             panic!("no struct {rust}");
         };
-        let ours: Vec<(String, String)> = fields
-            .iter()
-            .map(|f| (f.name.clone(), format!("{:?}", f.value)))
-            .collect();
-        let file: Vec<(String, String)> = def
-            .fields
-            .iter()
-            .map(|f| (f.name.clone(), format!("{:?}", expected(&f.base, f.array))))
-            .collect();
-        assert_eq!(ours, file, "{rust} drifted from Behave.action");
+        assert_eq!(
+            rust_fields(fields),
+            msg_fields(&def),
+            "{rust} drifted from Behave.action"
+        );
     }
 }
 

@@ -223,14 +223,12 @@ impl Running<'_> {
             {
                 tracing::warn!("behaviour report not published: {e:?}");
             }
-            let input = Input::Behaviour(r);
             if let Some(rec) = self.persist.recorder.as_mut()
-                && let Input::Behaviour(m) = &input
-                && let Err(e) = rec.write(&self.ros.topics.behaviour, now, now, m)
+                && let Err(e) = rec.write(&self.ros.topics.behaviour, now, now, &r)
             {
                 tracing::error!("recording: {e}");
             }
-            if let Err(why) = self.lp.inputs.receive(now, &input) {
+            if let Err(why) = self.lp.inputs.receive(now, &Input::Behaviour(r)) {
                 tracing::debug!("behaviour report dropped: {why:?}");
             }
         }
