@@ -48,6 +48,11 @@ pub struct SimArgs {
     /// (default: as the policy file says, else 1).
     #[arg(long, value_name = "N")]
     hold_steps: Option<u32>,
+    /// Keep the running behaviour unless another action's value is higher
+    /// by this much (a margin on a policy file's values; default: the
+    /// switching cost the file was trained with, else none).
+    #[arg(long, value_name = "COST")]
+    switch_cost: Option<f32>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
@@ -79,6 +84,7 @@ struct Report<'a> {
     init: &'static str,
     max_steps: u32,
     hold_steps: u32,
+    switch_cost: f32,
     model_config_sha256: &'a str,
     sim_config_sha256: String,
     wall_s: f64,
@@ -95,6 +101,10 @@ pub fn run(args: &SimArgs) -> Result<()> {
     ensure!(
         args.hold_steps != Some(0),
         "--hold-steps must be at least 1"
+    );
+    ensure!(
+        args.switch_cost.is_none_or(|c| c.is_finite() && c >= 0.0),
+        "--switch-cost must be a number of at least 0"
     );
     let model = args.model.load()?;
     let sim = args.world.load(&model)?;
@@ -134,12 +144,17 @@ pub fn run(args: &SimArgs) -> Result<()> {
         (None, None) => onnx(OnnxPolicy::shipped()?),
     };
     let hold_steps = args.hold_steps.unwrap_or_else(|| policy.hold_steps());
-    let what = if hold_steps > 1 {
-        policy = Box::new(Held::new(policy, hold_steps, &model));
-        format!("{what}; each decision held {hold_steps} steps")
-    } else {
-        what
-    };
+    let switch_cost = args.switch_cost.unwrap_or_else(|| policy.switch_cost());
+    let mut what = what;
+    if hold_steps > 1 {
+        what = format!("{what}; each decision held {hold_steps} steps");
+    }
+    if switch_cost > 0.0 {
+        what = format!("{what}; switching costs {switch_cost}");
+    }
+    if hold_steps > 1 || switch_cost > 0.0 {
+        policy = Box::new(Held::new(policy, hold_steps, &model).switching(switch_cost));
+    }
     let options = EnvOptions {
         max_steps: args.max_steps,
         init,
@@ -187,6 +202,7 @@ pub fn run(args: &SimArgs) -> Result<()> {
             },
             max_steps: args.max_steps,
             hold_steps,
+            switch_cost,
             model_config_sha256: &model_sha,
             sim_config_sha256: sim_sha,
             wall_s,

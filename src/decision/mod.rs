@@ -19,7 +19,7 @@ pub use persist::{InvalidState, SavedState, StateFileError};
 use crate::env::{Behaviours, social_wellbeing};
 use crate::model::{Action, Derived, Model, Observation, Process, State};
 use crate::msg;
-use crate::policy::{Heuristic, Policy, Situation};
+use crate::policy::{Heuristic, Policy, Situation, committed};
 use std::time::{Duration, Instant};
 
 /// The `ActionCommand` constant of an action.
@@ -234,8 +234,9 @@ impl DecisionLoop {
         }
         let obs = self.model.observe(&self.state, &self.derived);
         let before = self.last_obs.replace(obs);
-        let held_ends = match (&self.holding, before) {
-            (Some((a, _)), Some(b)) => self.model.hold_ends(&b, &obs, *a),
+        // The behaviour under way ends for a reason of its own.
+        let held_ends = match (self.action, before) {
+            (Some(a), Some(b)) => self.model.hold_ends(&b, &obs, a),
             _ => false,
         };
         // A behaviour that ended is a reason to decide again, and its next
@@ -248,6 +249,15 @@ impl DecisionLoop {
             Some(held) => (held, None, None),
             None => {
                 let (action, values, fault) = self.decide(&obs);
+                // A policy trained with a switching cost keeps what runs
+                // unless another action is better by that cost.
+                let cost = self.policy.switch_cost();
+                let action = match (self.action, &values) {
+                    (Some(running), Some(v)) if cost > 0.0 && !(held_ends || ended) => {
+                        committed(v, running, cost)
+                    }
+                    _ => action,
+                };
                 let action = self.instead_of_refused(action, values.as_ref(), now_ns);
                 let hold = fault.is_none() && self.policy.hold_steps() > 1;
                 self.holding = hold.then_some((action, 1));

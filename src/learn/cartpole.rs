@@ -88,6 +88,7 @@ impl Task for CartPole {
             reward: 1.0,
             terminated,
             truncated: !terminated && self.steps >= MAX_STEPS,
+            ended: false,
             metrics: None,
         }
     }

@@ -113,6 +113,15 @@ pub struct ValueHyper {
     /// decisions, not steps; validation holds the same way.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub action_repeat: Option<u32>,
+    /// Optional switching cost (decision 0033): leaving a running behaviour
+    /// for another costs this much reward, so the learner switches only
+    /// where the switch pays for itself; the exported file carries the
+    /// cost, and wherever it runs a decision keeps the running behaviour
+    /// unless another action is better by that much. A behaviour that ends
+    /// for a reason of its own ([`crate::model::Model::hold_ends`]) leaves
+    /// for free. Well-being is still measured on the reward without it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub switch_cost: Option<f64>,
     /// Training episodes, when the recipe fixes them (`train --episodes`
     /// overrides).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -226,6 +235,9 @@ impl ValueHyper {
         }
         if let Some(k) = self.action_repeat {
             c.range("action_repeat", f64::from(k), 1.0, 100.0);
+        }
+        if let Some(cost) = self.switch_cost {
+            c.range("switch_cost", cost, 0.0, 1000.0);
         }
         c.range("adam_eps", self.adam_eps, 1e-12, 1.0);
         c.range("gamma", self.gamma, 0.0, 1.0);
@@ -423,6 +435,10 @@ fn check_hidden(c: &mut crate::config::Checks, hidden: &[usize]) {
 /// The hyperparameters of any of the eight algorithms.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(untagged)]
+#[expect(
+    clippy::large_enum_variant,
+    reason = "one per run, read everywhere: a box would buy nothing"
+)]
 pub enum Hyper {
     Value(ValueHyper),
     Ppo(PpoHyper),

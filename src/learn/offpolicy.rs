@@ -2,7 +2,7 @@
 //! SAC: act, store n-step transitions, replay, update.
 
 use super::hyper::{Prioritized, ValueHyper};
-use super::replay::{Batch, NStep, Replay, Sampling, StepEnd};
+use super::replay::{Batch, NStep, Replay, Sampling, Step, StepEnd};
 use super::task::{Task, normaliser, training_seed};
 use super::value::{UpdateStats, ValueLearner};
 use crate::env::EpisodeSummary;
@@ -139,6 +139,8 @@ pub struct ReplayLoop {
     pub learning_starts: u64,
     pub train_every: u64,
     pub prioritized: Option<Prioritized>,
+    /// What switching from a running behaviour to another costs (0: none).
+    pub switch_cost: f32,
 }
 
 impl ValueHyper {
@@ -151,21 +153,23 @@ impl ValueHyper {
             learning_starts: self.learning_starts,
             train_every: self.train_every,
             prioritized: self.prioritized.clone(),
+            switch_cost: self.switch_cost.unwrap_or(0.0) as f32,
         }
     }
 }
 
 /// A learner that acts, then learns from replayed transitions.
 pub trait OffPolicy: Snapshot {
-    /// The behaviour policy's action, `env_steps` into training.
-    fn explore(&mut self, obs: &[f32], env_steps: u64) -> usize;
+    /// The behaviour policy's action, `env_steps` into training, with
+    /// `running` the behaviour that switching away from costs, if any.
+    fn explore(&mut self, obs: &[f32], env_steps: u64, running: Option<usize>) -> usize;
     fn learn(&mut self, batch: &Batch) -> UpdateStats;
 }
 
 impl OffPolicy for ValueLearner {
-    fn explore(&mut self, obs: &[f32], env_steps: u64) -> usize {
+    fn explore(&mut self, obs: &[f32], env_steps: u64, running: Option<usize>) -> usize {
         let epsilon = self.hyper().epsilon.at(env_steps);
-        self.act(obs, epsilon)
+        self.act(obs, epsilon, running)
     }
 
     fn learn(&mut self, batch: &Batch) -> UpdateStats {
@@ -230,15 +234,31 @@ pub fn train_off_policy(
     let mut progress = Progress::start();
 
     let mut obs = normalise(&task.reset(Some(training_seed(seed))));
+    // The behaviour under way, when switching has a cost: none at the start
+    // of an episode, nor after a behaviour ended for a reason of its own.
+    let mut running: Option<usize> = None;
     while !progress.spent(budget) && !stop.load(Ordering::Relaxed) {
         let metrics = loop {
-            let action = learner.explore(&obs, progress.env_steps());
+            let action = learner.explore(&obs, progress.env_steps(), running);
+            let cost = match running {
+                Some(r) if r != action => lp.switch_cost,
+                _ => 0.0,
+            };
             let s = task.step(action);
             let next = normalise(&s.obs);
             progress.step(s.reward);
             let env_steps = progress.env_steps();
-            let end = StepEnd::of(s.terminated, s.truncated);
-            nstep.push(&obs, action, s.reward as f32, &next, end, &mut completed);
+            running = (lp.switch_cost > 0.0 && !s.ended).then_some(action);
+            let step = Step {
+                obs: &obs,
+                action,
+                reward: s.reward as f32,
+                cost,
+                next_obs: &next,
+                running,
+                end: StepEnd::of(s.terminated, s.truncated),
+            };
+            nstep.push(step, &mut completed);
             for t in completed.drain(..) {
                 replay.push(&t);
             }
@@ -263,5 +283,6 @@ pub fn train_off_policy(
         let Some(metrics) = metrics else { break };
         on_episode(&progress.end_episode(metrics), &*learner);
         obs = normalise(&task.reset(None));
+        running = None;
     }
 }

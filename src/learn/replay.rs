@@ -8,7 +8,9 @@ use std::collections::VecDeque;
 /// One stored transition: `reward` is the discounted n-step return and
 /// `discount` the factor on the bootstrap value at `next_obs` (gamma^k, or 0
 /// when the episode terminated inside the k steps; a truncation still
-/// bootstraps).
+/// bootstraps). Under a switching cost `reward` has the costs of the
+/// switches after the first step taken off, and `running` is the behaviour
+/// still running at `next_obs`: the bootstrap pays the cost to leave it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Transition {
     pub obs: Vec<f32>,
@@ -16,6 +18,22 @@ pub struct Transition {
     pub reward: f32,
     pub discount: f32,
     pub next_obs: Vec<f32>,
+    pub running: Option<usize>,
+}
+
+/// One environment step, as the n-step window takes it.
+#[derive(Clone, Copy, Debug)]
+pub struct Step<'a> {
+    pub obs: &'a [f32],
+    pub action: usize,
+    pub reward: f32,
+    /// The switching cost this step's action paid (0 without one).
+    pub cost: f32,
+    pub next_obs: &'a [f32],
+    /// The behaviour running at `next_obs`, that switching away from costs:
+    /// none without a switching cost, or where the behaviour ended.
+    pub running: Option<usize>,
+    pub end: StepEnd,
 }
 
 /// How a step left the episode.
@@ -43,7 +61,8 @@ impl StepEnd {
 pub struct NStep {
     n: usize,
     gamma: f32,
-    pending: VecDeque<(Vec<f32>, usize, f32)>,
+    /// Observation, action, reward and switching cost of each step.
+    pending: VecDeque<(Vec<f32>, usize, f32, f32)>,
 }
 
 impl NStep {
@@ -58,18 +77,11 @@ impl NStep {
 
     /// Adds one step; returns the transitions it completes (one when the
     /// window is full, all pending ones when the episode ended).
-    pub fn push(
-        &mut self,
-        obs: &[f32],
-        action: usize,
-        reward: f32,
-        next_obs: &[f32],
-        end: StepEnd,
-        out: &mut Vec<Transition>,
-    ) {
-        self.pending.push_back((obs.to_vec(), action, reward));
-        let terminated = end == StepEnd::Terminated;
-        let ended = end != StepEnd::Continues;
+    pub fn push(&mut self, step: Step<'_>, out: &mut Vec<Transition>) {
+        self.pending
+            .push_back((step.obs.to_vec(), step.action, step.reward, step.cost));
+        let terminated = step.end == StepEnd::Terminated;
+        let ended = step.end != StepEnd::Continues;
         if !ended && self.pending.len() < self.n {
             return;
         }
@@ -77,11 +89,14 @@ impl NStep {
             let k = self.pending.len();
             let mut ret = 0.0;
             let mut g = 1.0;
-            for (_, _, r) in &self.pending {
-                ret += g * r;
+            for (_, _, r, cost) in &self.pending {
+                ret += g * (r - cost);
                 g *= self.gamma;
             }
-            let (o, a, _) = self.pending.pop_front().expect("non-empty");
+            let (o, a, _, first_cost) = self.pending.pop_front().expect("non-empty");
+            // The first step's own cost is the decision's, not the value's:
+            // its state does not say what ran before (see `ValueLearner`).
+            ret += first_cost;
             out.push(Transition {
                 obs: o,
                 action: a,
@@ -91,7 +106,8 @@ impl NStep {
                 } else {
                     self.gamma.powi(k as i32)
                 },
-                next_obs: next_obs.to_vec(),
+                next_obs: step.next_obs.to_vec(),
+                running: if terminated { None } else { step.running },
             });
             if !ended || self.pending.is_empty() {
                 break;
@@ -108,6 +124,7 @@ pub struct Batch {
     pub rewards: Vec<f32>,
     pub discounts: Vec<f32>,
     pub next_obs: Vec<f32>,
+    pub running: Vec<Option<usize>>,
     /// Importance-sampling weights (all 1 for uniform replay).
     pub weights: Vec<f32>,
     /// Buffer slots, to update priorities.
@@ -197,6 +214,7 @@ pub struct Replay {
     actions: Vec<usize>,
     rewards: Vec<f32>,
     discounts: Vec<f32>,
+    running: Vec<Option<usize>>,
     sampling: Sampling,
     tree: Option<SumTree>,
     max_priority: f64,
@@ -215,6 +233,7 @@ impl Replay {
             actions: vec![0; capacity],
             rewards: vec![0.0; capacity],
             discounts: vec![0.0; capacity],
+            running: vec![None; capacity],
             tree: matches!(sampling, Sampling::Prioritized { .. }).then(|| SumTree::new(capacity)),
             sampling,
             max_priority: 1.0,
@@ -239,6 +258,7 @@ impl Replay {
         self.actions[i] = t.action;
         self.rewards[i] = t.reward;
         self.discounts[i] = t.discount;
+        self.running[i] = t.running;
         if let (Some(tree), Sampling::Prioritized { alpha, .. }) = (&mut self.tree, self.sampling) {
             tree.set(i, self.max_priority.powf(alpha));
         }
@@ -285,6 +305,7 @@ impl Replay {
         out.actions.clear();
         out.rewards.clear();
         out.discounts.clear();
+        out.running.clear();
         for &i in &out.indices {
             out.obs.extend_from_slice(&self.obs[i * d..(i + 1) * d]);
             out.next_obs
@@ -292,6 +313,7 @@ impl Replay {
             out.actions.push(self.actions[i]);
             out.rewards.push(self.rewards[i]);
             out.discounts.push(self.discounts[i]);
+            out.running.push(self.running[i]);
         }
     }
 
@@ -336,41 +358,92 @@ mod tests {
         assert_eq!(t.find(1.6), 3);
     }
 
+    /// A step without a switching cost.
+    fn step<'a>(
+        obs: &'a [f32],
+        action: usize,
+        reward: f32,
+        next: &'a [f32],
+        end: StepEnd,
+    ) -> Step<'a> {
+        Step {
+            obs,
+            action,
+            reward,
+            cost: 0.0,
+            next_obs: next,
+            running: None,
+            end,
+        }
+    }
+
     #[test]
     fn n_step_returns_discount_and_flush() {
         let mut ns = NStep::new(3, 0.5);
         let mut out = Vec::new();
-        let o = |x: f32| vec![x];
-        ns.push(&o(0.0), 0, 1.0, &o(1.0), StepEnd::Continues, &mut out);
-        ns.push(&o(1.0), 1, 2.0, &o(2.0), StepEnd::Continues, &mut out);
+        let o: Vec<Vec<f32>> = (0..8).map(|x| vec![x as f32]).collect();
+        ns.push(step(&o[0], 0, 1.0, &o[1], StepEnd::Continues), &mut out);
+        ns.push(step(&o[1], 1, 2.0, &o[2], StepEnd::Continues), &mut out);
         assert!(out.is_empty());
-        ns.push(&o(2.0), 2, 4.0, &o(3.0), StepEnd::Continues, &mut out);
+        ns.push(step(&o[2], 2, 4.0, &o[3], StepEnd::Continues), &mut out);
         // 1 + 0.5 * 2 + 0.25 * 4 = 3, bootstrap 0.5^3 from obs 3.
         assert_eq!(
             out,
             vec![Transition {
-                obs: o(0.0),
+                obs: o[0].clone(),
                 action: 0,
                 reward: 3.0,
                 discount: 0.125,
-                next_obs: o(3.0)
+                next_obs: o[3].clone(),
+                running: None,
             }]
         );
         out.clear();
         // Termination flushes the window: 2 + 0.5*4 + 0.25*8, 4 + 0.5*8, 8.
-        ns.push(&o(3.0), 3, 8.0, &o(4.0), StepEnd::Terminated, &mut out);
+        ns.push(step(&o[3], 3, 8.0, &o[4], StepEnd::Terminated), &mut out);
         let rewards: Vec<f32> = out.iter().map(|t| t.reward).collect();
         assert_eq!(rewards, vec![6.0, 8.0, 8.0]);
-        assert!(
-            out.iter()
-                .all(|t| t.discount == 0.0 && t.next_obs == o(4.0))
-        );
+        assert!(out.iter().all(|t| t.discount == 0.0 && t.next_obs == o[4]));
         out.clear();
         // Truncation flushes too, but still bootstraps.
-        ns.push(&o(5.0), 5, 1.0, &o(6.0), StepEnd::Continues, &mut out);
-        ns.push(&o(6.0), 6, 1.0, &o(7.0), StepEnd::Truncated, &mut out);
+        ns.push(step(&o[5], 5, 1.0, &o[6], StepEnd::Continues), &mut out);
+        ns.push(step(&o[6], 6, 1.0, &o[7], StepEnd::Truncated), &mut out);
         let got: Vec<(f32, f32)> = out.iter().map(|t| (t.reward, t.discount)).collect();
         assert_eq!(got, vec![(1.5, 0.25), (1.0, 0.5)]);
+    }
+
+    #[test]
+    fn switching_costs_after_the_first_step_come_off_the_return() {
+        let mut ns = NStep::new(2, 0.5);
+        let mut out = Vec::new();
+        let o = [vec![0.0], vec![1.0], vec![2.0], vec![3.0]];
+        let costly = |i: usize, action, cost, running| Step {
+            obs: &o[i],
+            action,
+            reward: 1.0,
+            cost,
+            next_obs: &o[i + 1],
+            running,
+            end: StepEnd::Continues,
+        };
+        // A switch into action 1 (its own cost stays with the decision),
+        // then a switch into 2 that the window pays, then 2 runs on.
+        ns.push(costly(0, 1, 0.25, Some(1)), &mut out);
+        ns.push(costly(1, 2, 0.25, Some(2)), &mut out);
+        ns.push(costly(2, 2, 0.0, Some(2)), &mut out);
+        let got: Vec<(f32, Option<usize>)> = out.iter().map(|t| (t.reward, t.running)).collect();
+        // 1 + 0.5 * (1 - 0.25) and 1 + 0.5 * 1; each leaves 2 running.
+        assert_eq!(got, vec![(1.375, Some(2)), (1.5, Some(2))]);
+        out.clear();
+        // A terminal state has nothing running to leave.
+        ns.push(
+            Step {
+                end: StepEnd::Terminated,
+                ..costly(2, 2, 0.0, Some(2))
+            },
+            &mut out,
+        );
+        assert!(out.iter().all(|t| t.running.is_none()));
     }
 
     #[test]
@@ -390,6 +463,7 @@ mod tests {
                 reward: 0.0,
                 discount: 0.0,
                 next_obs: vec![0.0],
+                running: None,
             });
         }
         r.update_priorities(&[0, 1, 2, 3], &[1.0, 1.0, 1.0, 5.0]);
@@ -426,6 +500,7 @@ mod tests {
                 reward: 0.0,
                 discount: 1.0,
                 next_obs: vec![0.0],
+                running: None,
             });
         }
         assert_eq!(r.len(), 2);

@@ -111,6 +111,9 @@ fn policy_metadata(
         if let Some(k) = hp.action_repeat.filter(|k| *k > 1) {
             meta.push(("hold_steps", k.to_string()));
         }
+        if let Some(c) = hp.switch_cost.filter(|c| *c > 0.0) {
+            meta.push(("switch_cost", (c as f32).to_string()));
+        }
         if hp.action_mask {
             // Informative: the mask is inside the graph, so every runtime
             // that takes the argmax applies it.

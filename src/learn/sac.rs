@@ -240,7 +240,7 @@ impl SacLearner {
 
 impl OffPolicy for SacLearner {
     /// Uniformly random before learning starts, then a sample of the policy.
-    fn explore(&mut self, obs: &[f32], env_steps: u64) -> usize {
+    fn explore(&mut self, obs: &[f32], env_steps: u64, _running: Option<usize>) -> usize {
         if env_steps < self.hp.learning_starts {
             return self.rng.random_range(0..self.actions);
         }
@@ -262,6 +262,9 @@ impl SacHyper {
             learning_starts: self.learning_starts,
             train_every: self.train_every,
             prioritized: None,
+            // Discrete SAC here reproduces the comparison; commitment is
+            // the value learners'.
+            switch_cost: 0.0,
         }
     }
 }

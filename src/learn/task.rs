@@ -12,6 +12,9 @@ pub struct TaskStep {
     pub reward: f64,
     pub terminated: bool,
     pub truncated: bool,
+    /// The behaviour under way ended for a reason of its own
+    /// ([`crate::model::Model::hold_ends`]): switching now costs nothing.
+    pub ended: bool,
     /// Mini's metrics, on the last step of an episode.
     pub metrics: Option<EpisodeSummary>,
 }
@@ -99,6 +102,7 @@ impl Task for MiniTask {
         let action = Action::from_index(action).expect("the learner picks one of the ten actions");
         let mut reward = 0.0;
         let mut before = self.env.observation();
+        let mut ended = false;
         for _ in 0..self.repeat.max(1) {
             let s = self
                 .env
@@ -112,12 +116,14 @@ impl Task for MiniTask {
                     reward,
                     terminated: s.terminated,
                     truncated: s.truncated,
+                    ended: false,
                     metrics: s.info.episode,
                 };
             }
             // As on the robot: a behaviour ends early for a reason a person
             // accepts, and the policy decides again.
             if self.env.model().hold_ends(&before, &s.observation, action) {
+                ended = true;
                 break;
             }
             before = s.observation;
@@ -127,6 +133,7 @@ impl Task for MiniTask {
             reward,
             terminated: false,
             truncated: false,
+            ended,
             metrics: None,
         }
     }

@@ -9,6 +9,13 @@
 //! learned noise), prioritized replay and n-step returns (handled by the
 //! replay side, see `replay.rs`). The update reads top to bottom:
 //! next-state targets on the host, then the loss on the online net.
+//!
+//! A switching cost `c` (decision 0033) changes the MDP to one whose state
+//! holds the running behaviour `r` and whose reward pays `c` to leave it.
+//! Its values factor as `Q(s, r, a) = Q0(s, a) - c [a != r]`, where `Q0`
+//! bootstraps from `max_b Q0(s', b) - c [b != a]`: the net learns `Q0` from
+//! the 11 inputs alone, and a decision adds `c` to the running action's
+//! value. The inputs and the policy file's contract stay as they are.
 
 use super::distributional::Support;
 use super::hyper::{Loss, TargetUpdate, ValueHyper};
@@ -163,8 +170,8 @@ impl ValueLearner {
     }
 
     /// The behaviour policy: epsilon-greedy on the (noisy, with noisy nets)
-    /// action values.
-    pub fn act(&mut self, obs: &[f32], epsilon: f64) -> usize {
+    /// action values, the `running` one raised by the switching cost.
+    pub fn act(&mut self, obs: &[f32], epsilon: f64, running: Option<usize>) -> usize {
         let actions = self.actor.actions();
         if self.rng.random_bool(epsilon.clamp(0.0, 1.0)) {
             let Some(m) = &self.mask else {
@@ -175,11 +182,20 @@ impl ValueLearner {
             return allowed[self.rng.random_range(0..allowed.len())];
         }
         let x = tensor2(obs, 1, self.inputs, &self.dev);
-        let values = expected_values(&self.actor, self.noise.as_ref(), self.support.as_ref(), x);
+        let mut values =
+            expected_values(&self.actor, self.noise.as_ref(), self.support.as_ref(), x);
+        if let Some(r) = running {
+            values[r] += self.switch_cost();
+        }
         match &self.mask {
             Some(m) => m.greedy(obs, &values),
             None => argmax(&values),
         }
+    }
+
+    /// What leaving a running behaviour costs (0 without a switching cost).
+    pub fn switch_cost(&self) -> f32 {
+        self.hp.switch_cost.unwrap_or(0.0) as f32
     }
 
     /// One gradient step on a sampled batch.
@@ -211,6 +227,14 @@ impl ValueLearner {
         } else {
             target_q.clone()
         };
+        // Staying with the behaviour still running at s' saves the cost.
+        let cost = self.switch_cost();
+        let mut chooser_q = chooser_q;
+        for (i, r) in batch.running.iter().enumerate() {
+            if let Some(r) = r {
+                chooser_q[i * actions + r] += cost;
+            }
+        }
         let next_actions: Vec<usize> = match &self.mask {
             None => chooser_q.chunks(actions).map(argmax).collect(),
             Some(m) => chooser_q
@@ -219,13 +243,18 @@ impl ValueLearner {
                 .map(|(q, next)| m.greedy(next, q))
                 .collect(),
         };
+        // The cost the bootstrap action pays, discounted like its value.
+        let rewards: Vec<f32> = (0..b)
+            .map(|i| match batch.running[i] {
+                Some(r) if r != next_actions[i] => batch.rewards[i] - batch.discounts[i] * cost,
+                _ => batch.rewards[i],
+            })
+            .collect();
 
         // 2. The target: r + gamma^n Q'(s', a*), or its projected distribution.
         let target: Vec<f32> = match &self.support {
             None => (0..b)
-                .map(|i| {
-                    batch.rewards[i] + batch.discounts[i] * target_q[i * actions + next_actions[i]]
-                })
+                .map(|i| rewards[i] + batch.discounts[i] * target_q[i * actions + next_actions[i]])
                 .collect(),
             Some(support) => {
                 let mut m = vec![0.0; b * atoms];
@@ -233,7 +262,7 @@ impl ValueLearner {
                     let row = &target_logits[(i * actions + next_actions[i]) * atoms..][..atoms];
                     let p = softmax(row);
                     support.project(
-                        batch.rewards[i],
+                        rewards[i],
                         batch.discounts[i],
                         &p,
                         &mut m[i * atoms..(i + 1) * atoms],

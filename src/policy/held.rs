@@ -3,9 +3,12 @@
 //! held (a value preset's `action_repeat`) is measured as it was trained;
 //! any other, held, shows what the hold costs it. A hold ends early for the
 //! reasons of [`Model::hold_ends`] (an agenda event, the behaviour done or
-//! unable to act, another need critical).
+//! unable to act, another need critical). A policy trained with a switching
+//! cost keeps its running behaviour unless another action is better by the
+//! cost ([`super::committed`]), or the behaviour ended for one of those
+//! reasons.
 
-use super::{Decision, Policy, PolicyError, Situation};
+use super::{Decision, Policy, PolicyError, Situation, committed};
 use crate::model::{Model, Observation};
 
 pub struct Held<P> {
@@ -15,6 +18,8 @@ pub struct Held<P> {
     held: Option<(Decision, u32)>,
     last: Option<Observation>,
     model: Model,
+    /// The switching cost, when it is not the policy's own.
+    cost: Option<f32>,
 }
 
 impl<P: Policy> Held<P> {
@@ -26,7 +31,15 @@ impl<P: Policy> Held<P> {
             held: None,
             last: None,
             model: model.clone(),
+            cost: None,
         }
+    }
+
+    /// Switching costs `cost` (in the policy's values) instead of what the
+    /// policy says: a margin rule on any policy with values.
+    pub fn switching(mut self, cost: f32) -> Self {
+        self.cost = Some(cost);
+        self
     }
 
     /// The policy itself, deciding afresh on each call.
@@ -40,6 +53,10 @@ impl<P: Policy> Policy for Held<P> {
         self.inner.name()
     }
 
+    fn switch_cost(&self) -> f32 {
+        self.cost.unwrap_or_else(|| self.inner.switch_cost())
+    }
+
     fn decide(&mut self, situation: Situation<'_>) -> Result<Decision, PolicyError> {
         // A new episode decides afresh.
         if situation.env.is_some_and(|e| e.steps() == 0) {
@@ -47,14 +64,24 @@ impl<P: Policy> Policy for Held<P> {
         }
         let now = *situation.observation;
         let before = self.last.replace(now);
-        if let Some((d, n)) = &mut self.held
+        // The decision under way runs on, unless it ended for a reason of
+        // its own.
+        let running = self
+            .held
+            .filter(|(d, _)| !before.is_some_and(|b| self.model.hold_ends(&b, &now, d.action)));
+        if let (Some((d, n)), Some(_)) = (&mut self.held, running)
             && *n < self.every
-            && !before.is_some_and(|b| self.model.hold_ends(&b, &now, d.action))
         {
             *n += 1;
             return Ok(*d);
         }
-        let d = self.inner.decide(situation)?;
+        let mut d = self.inner.decide(situation)?;
+        let cost = self.switch_cost();
+        if let (Some((r, _)), Some(v)) = (running, d.values)
+            && cost > 0.0
+        {
+            d.action = committed(&v, r.action, cost);
+        }
         self.held = Some((d, 1));
         Ok(d)
     }
@@ -99,6 +126,56 @@ mod tests {
         assert_eq!(act(&event), Action::Wait);
         assert_eq!(act(&event), Action::Wait);
         assert_eq!(held.inner_mut().0, 3);
+    }
+
+    /// Plays back action values, at a switching cost of 0.1.
+    struct Scripted(Vec<[f32; Action::COUNT]>);
+
+    impl Policy for Scripted {
+        fn name(&self) -> &str {
+            "scripted"
+        }
+
+        fn decide(&mut self, _: Situation<'_>) -> Result<Decision, PolicyError> {
+            let v = self.0.remove(0);
+            Ok(Decision {
+                action: Action::ALL[crate::policy::greedy(&v)],
+                values: Some(v),
+            })
+        }
+
+        fn switch_cost(&self) -> f32 {
+            0.1
+        }
+    }
+
+    #[test]
+    fn a_switching_cost_keeps_the_running_behaviour_unless_another_is_better_by_it() {
+        let (play, wait) = (Action::PlayAlone.index(), Action::Wait.index());
+        let values = |p: f32, w: f32| {
+            let mut v = [0.0; Action::COUNT];
+            (v[play], v[wait]) = (p, w);
+            v
+        };
+        let script = vec![
+            values(1.0, 0.5),  // play starts
+            values(1.0, 1.05), // wait better by 0.05: play goes on
+            values(1.0, 1.2),  // by 0.2: wait
+            values(1.05, 1.0), // play better by 0.05: wait goes on
+            values(1.05, 1.0), // an agenda event ends the behaviour: play
+        ];
+        let model = crate::model::Model::new(Default::default());
+        let mut held = Held::new(Scripted(script), 1, &model);
+        let quiet = [0.0f32; 11];
+        let mut event = quiet;
+        event[9] = 2.0;
+        event[10] = 3.0;
+        let got: Vec<Action> = [quiet, quiet, quiet, quiet, event]
+            .iter()
+            .map(|obs| held.decide(Situation::observed(obs)).unwrap().action)
+            .collect();
+        use Action::{PlayAlone as P, Wait as W};
+        assert_eq!(got, [P, P, W, W, P]);
     }
 
     #[test]

@@ -29,6 +29,15 @@ pub fn greedy(values: &[f32]) -> usize {
     best
 }
 
+/// What a policy that pays `cost` to switch does with `values` while
+/// `running` runs: the greedy action once the running one's value is
+/// raised by the cost (the switch-cost MDP's choice, decision 0033).
+pub fn committed(values: &[f32; Action::COUNT], running: Action, cost: f32) -> Action {
+    let mut v = *values;
+    v[running.index()] += cost;
+    Action::ALL[greedy(&v)]
+}
+
 /// What a policy decides from: the 11-variable observation, and in the
 /// simulator the whole environment (only the [`Planner`] reads it; on the
 /// robot there is none).
@@ -93,6 +102,14 @@ pub trait Policy: Send {
         1
     }
 
+    /// What leaving a running behaviour costs in its values (0: nothing). A
+    /// policy trained with a switching cost says so in its file; wherever it
+    /// runs, the running behaviour goes on unless another action is better
+    /// by that much ([`committed`]).
+    fn switch_cost(&self) -> f32 {
+        0.0
+    }
+
     /// The action for an observation where no fallback is wanted (the
     /// simulator, probes): a policy that cannot decide, or whose values are
     /// not finite, waits, the action that needs nothing and harms least.
@@ -116,6 +133,10 @@ impl<P: Policy + ?Sized> Policy for &mut P {
     fn hold_steps(&self) -> u32 {
         (**self).hold_steps()
     }
+
+    fn switch_cost(&self) -> f32 {
+        (**self).switch_cost()
+    }
 }
 
 impl<P: Policy + ?Sized> Policy for Box<P> {
@@ -129,6 +150,10 @@ impl<P: Policy + ?Sized> Policy for Box<P> {
 
     fn hold_steps(&self) -> u32 {
         (**self).hold_steps()
+    }
+
+    fn switch_cost(&self) -> f32 {
+        (**self).switch_cost()
     }
 }
 

@@ -24,6 +24,7 @@ const HASH_KEY: &str = "mini_decision.model_config_sha256";
 /// Ticks each decision is meant to run (a policy trained with an action
 /// repeat); absent: 1.
 const HOLD_KEY: &str = "mini_decision.hold_steps";
+const SWITCH_KEY: &str = "mini_decision.switch_cost";
 
 /// Why a policy file cannot be used. The message names the file.
 #[derive(Debug, thiserror::Error)]
@@ -39,6 +40,7 @@ pub struct OnnxPolicy {
     id: String,
     metadata: BTreeMap<String, String>,
     hold_steps: u32,
+    switch_cost: f32,
     /// One state, spawned once: the tick's inference then allocates no
     /// plan state (a fresh one per call cost more than the arithmetic).
     /// Only the batch-1 plan is built: nothing here runs batches, and a
@@ -203,6 +205,14 @@ impl OnnxPolicy {
                 .filter(|k| (1..=100).contains(k))
                 .ok_or_else(|| fail(format!("{HOLD_KEY} is {v:?}, not a count of 1 to 100")))?,
         };
+        let switch_cost = match metadata.get(SWITCH_KEY) {
+            None => 0.0,
+            Some(v) => v
+                .parse::<f32>()
+                .ok()
+                .filter(|c| (0.0..=1000.0).contains(c))
+                .ok_or_else(|| fail(format!("{SWITCH_KEY} is {v:?}, not a cost of 0 to 1000")))?,
+        };
         let graph = proto
             .graph
             .as_ref()
@@ -259,6 +269,7 @@ impl OnnxPolicy {
             origin: origin.to_string(),
             metadata,
             hold_steps,
+            switch_cost,
             single: Mutex::new(plan),
             faults: 0,
         };
@@ -356,6 +367,10 @@ impl Policy for OnnxPolicy {
 
     fn hold_steps(&self) -> u32 {
         self.hold_steps
+    }
+
+    fn switch_cost(&self) -> f32 {
+        self.switch_cost
     }
 
     /// The greedy action of the file's values. Non-finite values (which

@@ -578,3 +578,58 @@ fn a_committed_policy_decides_every_hold_and_again_when_an_agenda_event_arrives(
     assert_eq!(decisions.load(std::sync::atomic::Ordering::SeqCst), 4);
     assert_eq!(l.behaviours.summary().changes, 3);
 }
+
+/// Plays back action values of play_alone and wait, at a switching cost
+/// of 0.1.
+struct Switching(Vec<(f32, f32)>);
+
+impl Policy for Switching {
+    fn name(&self) -> &str {
+        "switching"
+    }
+    fn decide(&mut self, _: Situation<'_>) -> Result<Decision, PolicyError> {
+        let (play, wait) = self.0.remove(0);
+        let mut v = [0.0; Action::COUNT];
+        v[Action::PlayAlone.index()] = play;
+        v[Action::Wait.index()] = wait;
+        Ok(Decision {
+            action: Action::ALL[greedy(&v)],
+            values: Some(v),
+        })
+    }
+    fn switch_cost(&self) -> f32 {
+        0.1
+    }
+}
+
+#[test]
+fn a_switching_cost_keeps_what_runs_until_another_action_is_better_by_it_or_it_ends() {
+    let script = vec![
+        (1.0, 0.5),  // play starts
+        (1.0, 1.05), // wait better by 0.05: play runs on
+        (1.0, 1.2),  // by 0.2: wait
+        (1.05, 1.0), // play better by 0.05: wait runs on
+        (1.05, 1.0), // an agenda event ends what runs: play
+    ];
+    let mut l = looped(Box::new(Switching(script)));
+    let mut ran = Vec::new();
+    for k in 0..5 {
+        if k == 4 {
+            l.inputs.receive(k * S / 2, &agenda(2, 3)).unwrap();
+        }
+        let out = l.tick(k * S / 2);
+        ran.push(out.state.action_name);
+        // The command carries the policy's own values, not the raised ones.
+        if let Some(c) = out.command {
+            assert_eq!(
+                c.action_values[Action::PlayAlone.index()],
+                [1.0, 1.0, 1.0, 1.05, 1.05][k as usize]
+            );
+        }
+    }
+    assert_eq!(
+        ran,
+        ["play_alone", "play_alone", "wait", "wait", "play_alone"]
+    );
+    assert_eq!(l.behaviours.summary().changes, 2);
+}

@@ -61,6 +61,7 @@ impl Task for Corridor {
             reward,
             terminated,
             truncated: !terminated && self.steps >= 50,
+            ended: false,
             metrics: None,
         }
     }
