@@ -289,3 +289,85 @@ fn sac_learns_the_corridor() {
         learner.alpha()
     );
 }
+
+/// Two phases by turns, A and B (the observation says which). The action
+/// of the phase pays 1, the other 0.8. Free to switch, the best is to
+/// follow the phase; at a switching cost of 0.5 it is to keep one action.
+struct Alternating {
+    phase: usize,
+    steps: u32,
+}
+
+impl Task for Alternating {
+    fn obs_dim(&self) -> usize {
+        2
+    }
+    fn n_actions(&self) -> usize {
+        2
+    }
+    fn normalisation(&self) -> (Vec<f32>, Vec<f32>) {
+        (vec![0.0; 2], vec![1.0; 2])
+    }
+    fn reset(&mut self, _seed: Option<u64>) -> Vec<f32> {
+        (self.phase, self.steps) = (0, 0);
+        vec![1.0, 0.0]
+    }
+    fn step(&mut self, action: usize) -> TaskStep {
+        let reward = if action == self.phase { 1.0 } else { 0.8 };
+        self.phase = 1 - self.phase;
+        self.steps += 1;
+        let mut obs = vec![0.0; 2];
+        obs[self.phase] = 1.0;
+        TaskStep {
+            obs,
+            reward,
+            terminated: false,
+            truncated: self.steps >= 20,
+            ended: false,
+            metrics: None,
+        }
+    }
+}
+
+/// The trained values in phase A, and the switches the greedy policy
+/// makes over 10 steps keeping what runs unless another action is better
+/// by the cost.
+fn alternating_after_training(cost: Option<f64>) -> (Vec<f32>, usize) {
+    let mut hp = small(Algo::Dqn);
+    hp.gamma = 0.5;
+    hp.switch_cost = cost;
+    let mut task = Alternating { phase: 0, steps: 0 };
+    let stop = AtomicBool::new(false);
+    let learner = train_value(&mut task, &hp, 2, corridor_budget(4000), &stop, |_, _| {});
+    let mut obs = task.reset(None);
+    let values = learner.q_values(&obs);
+    let mut running: Option<usize> = None;
+    let mut switches = 0;
+    for _ in 0..10 {
+        let mut q = learner.q_values(&obs);
+        if let Some(r) = running {
+            q[r] += cost.unwrap_or(0.0) as f32;
+        }
+        let a = mini_decision::policy::greedy(&q);
+        switches += usize::from(running.is_some_and(|r| r != a));
+        running = Some(a);
+        obs = task.step(a).obs;
+    }
+    (values, switches)
+}
+
+#[test]
+fn a_switching_cost_is_learnt_as_a_reason_to_keep_what_runs() {
+    let near =
+        |got: &[f32], want: [f32; 2]| got.iter().zip(want).all(|(g, w)| (g - w).abs() < 0.05);
+    // Free, Q*(A, .) = (2, 1.8): the policy follows the phase.
+    let (free, switches) = alternating_after_training(None);
+    assert!(near(&free, [2.0, 1.8]), "{free:?}");
+    assert_eq!(switches, 9);
+    // At cost 0.5 the values bootstrap from keeping what runs:
+    // x = 1 + 0.5 y, y = 0.8 + 0.5 x, so (28/15, 26/15), not the free
+    // values less a margin; and the running action stays.
+    let (costly, switches) = alternating_after_training(Some(0.5));
+    assert!(near(&costly, [28.0 / 15.0, 26.0 / 15.0]), "{costly:?}");
+    assert_eq!(switches, 0);
+}
