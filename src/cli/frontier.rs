@@ -3,7 +3,11 @@
 
 use anyhow::{Context, Result, ensure};
 use clap::Args;
-use mini_decision::figure::{self, frontier::Point};
+use mini_decision::eval::sawtooth;
+use mini_decision::figure::{
+    self,
+    frontier::{Curve, Point},
+};
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -22,6 +26,13 @@ pub struct FrontierArgs {
     /// embedded DejaVu Sans).
     #[arg(long, value_name = "FILE", requires = "out")]
     font: Option<PathBuf>,
+    /// Draw and tabulate the sawtooth estimate of what calm costs at least
+    /// (docs/decisions/0033) through this run, one of the runs given by
+    /// its label (or file).
+    #[arg(long, value_name = "LABEL")]
+    estimate_from: Option<String>,
+    #[command(flatten)]
+    model: super::ModelArgs,
 }
 
 pub fn run(args: &FrontierArgs) -> Result<()> {
@@ -30,18 +41,53 @@ pub fn run(args: &FrontierArgs) -> Result<()> {
         "--target-changes-per-minute must be positive"
     );
     let mut points = Vec::new();
+    let mut from = None;
     for run in &args.runs {
         let (label, file) = match run.split_once('=') {
             Some((l, f)) if !l.is_empty() => (Some(l), f),
             _ => (None, run.as_str()),
         };
         let text = std::fs::read_to_string(file).with_context(|| format!("reading {file}"))?;
-        points.push(Point::from_sim_json(&text, label).with_context(|| file.to_string())?);
+        let point = Point::from_sim_json(&text, label).with_context(|| file.to_string())?;
+        if args
+            .estimate_from
+            .as_deref()
+            .is_some_and(|e| e == point.label || e == file)
+        {
+            from.get_or_insert((point.changes_per_minute, point.physiological));
+        }
+        points.push(point);
     }
     print!("{}", figure::frontier::table(&points));
+    let curve = match (&args.estimate_from, from) {
+        (None, _) => None,
+        (Some(e), None) => anyhow::bail!("--estimate-from {e}: no such run among those given"),
+        (Some(e), Some(from)) => {
+            let model = args.model.load()?;
+            let at = |cpm: f64| sawtooth::estimate(model.config(), from, cpm);
+            println!(
+                "\nsawtooth estimate through {e} ({:.1} changes / min, {:.2}):",
+                from.0, from.1
+            );
+            println!("\n| changes / min | physiological at most about |\n|---|---|");
+            for cpm in [110.0, 55.0, 30.0, 20.0, 15.0, 10.0] {
+                println!("| {cpm} | {:.2} |", at(cpm));
+            }
+            // 60 points, log-spaced from 3 to 300 changes a minute.
+            let points = (0..=60)
+                .map(|k| 3.0 * 100f64.powf(f64::from(k) / 60.0))
+                .map(|cpm| (cpm, at(cpm)))
+                .filter(|(_, y)| y.is_finite())
+                .collect();
+            Some(Curve {
+                label: format!("sawtooth estimate through {e}"),
+                points,
+            })
+        }
+    };
     if let Some(out) = &args.out {
         figure::load_font(args.font.as_deref())?;
-        figure::frontier::draw(out, &points, args.target_changes_per_minute)?;
+        figure::frontier::draw(out, &points, args.target_changes_per_minute, curve.as_ref())?;
         eprintln!("frontier: {}", out.display());
     }
     Ok(())

@@ -1,6 +1,7 @@
 //! Running a policy (or the planner) for whole episodes, scoring the
 //! results, and selecting among candidate policy files ([`select`]).
 
+pub mod sawtooth;
 pub mod select;
 pub mod sense;
 

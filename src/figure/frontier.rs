@@ -2,6 +2,8 @@
 //! (log scale) against physiological well-being, one point per `sim --json`
 //! run, one line per policy across its holds. Where a policy sits on it says
 //! what its calm costs; a point above and left of another is better on both.
+//! An estimate of what calm costs at least ([`crate::eval::sawtooth`]) may
+//! be drawn through one run.
 
 use anyhow::{Context, Result, anyhow};
 use plotters::prelude::*;
@@ -14,6 +16,8 @@ pub struct Point {
     /// The line it belongs to (the policy).
     pub label: String,
     pub hold_steps: u32,
+    /// The margin that keeps the running behaviour (0: none).
+    pub switch_cost: f64,
     pub episodes: usize,
     pub survived: usize,
     pub physiological: f64,
@@ -39,6 +43,8 @@ impl Point {
         Ok(Point {
             label: label.unwrap_or(policy).to_string(),
             hold_steps: num(&["hold_steps"])? as u32,
+            // Reports from before switching costs have none.
+            switch_cost: num(&["switch_cost"]).unwrap_or(0.0),
             episodes: v
                 .get("episodes")
                 .and_then(Value::as_array)
@@ -55,13 +61,14 @@ impl Point {
 /// The points as a Markdown table, in the order given.
 pub fn table(points: &[Point]) -> String {
     let mut out = String::from(
-        "| policy | hold | survived | physiological | social | changes / min | mean behaviour (s) |\n|---|---|---|---|---|---|---|\n",
+        "| policy | hold | switch cost | survived | physiological | social | changes / min | mean behaviour (s) |\n|---|---|---|---|---|---|---|---|\n",
     );
     for p in points {
         out += &format!(
-            "| {} | {} | {}/{} | {:.2} | {:.2} | {:.1} | {:.2} |\n",
+            "| {} | {} | {} | {}/{} | {:.2} | {:.2} | {:.1} | {:.2} |\n",
             p.label,
             p.hold_steps,
+            p.switch_cost,
             p.survived,
             p.episodes,
             p.physiological,
@@ -84,14 +91,27 @@ const COLOURS: [RGBColor; 8] = [
     RGBColor(23, 190, 207),
 ];
 
+/// A curve drawn beside the runs: `(changes per minute, well-being)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Curve {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+}
+
 /// Draws the points to `path` (PNG), a dashed line at `target_changes` a
-/// minute. [`super::load_font`] must have run.
-pub fn draw(path: &Path, points: &[Point], target_changes: f64) -> Result<()> {
+/// minute, and `curve` dashed. [`super::load_font`] must have run.
+pub fn draw(
+    path: &Path,
+    points: &[Point],
+    target_changes: f64,
+    curve: Option<&Curve>,
+) -> Result<()> {
     if points.is_empty() {
         return Err(anyhow!("{}: no points to draw", path.display()));
     }
     let root = BitMapBackend::new(path, (1200, 800)).into_drawing_area();
-    paint(&root, points, target_changes).map_err(|e| anyhow!("drawing {}: {e}", path.display()))
+    paint(&root, points, target_changes, curve)
+        .map_err(|e| anyhow!("drawing {}: {e}", path.display()))
 }
 
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
@@ -100,6 +120,7 @@ fn paint(
     root: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
     points: &[Point],
     target: f64,
+    curve: Option<&Curve>,
 ) -> DrawResult {
     root.fill(&WHITE)?;
     let fold = |f: fn(f64, f64) -> f64, init: f64, g: fn(&Point) -> f64| {
@@ -111,7 +132,7 @@ fn paint(
     let y_hi = fold(f64::max, f64::NEG_INFINITY, |p| p.physiological) + 0.3;
     let mut chart = ChartBuilder::on(root)
         .caption(
-            "Calm against well-being: each policy held 1, 2, ... ticks",
+            "Calm against well-being: each policy held 1, 2, ... ticks, or at a switching cost c",
             ("sans-serif", 26),
         )
         .margin(16)
@@ -132,6 +153,19 @@ fn paint(
         6,
         BLACK.mix(0.5).stroke_width(2),
     ))?;
+    if let Some(c) = curve {
+        let inside: Vec<(f64, f64)> = c
+            .points
+            .iter()
+            .copied()
+            .filter(|&(x, y)| (x_lo..=x_hi).contains(&x) && (y_lo..=y_hi).contains(&y))
+            .collect();
+        let grey = BLACK.mix(0.45);
+        chart
+            .draw_series(DashedLineSeries::new(inside, 4, 4, grey.stroke_width(2)))?
+            .label(c.label.clone())
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], grey.stroke_width(2)));
+    }
     let mut labels: Vec<&str> = Vec::new();
     for p in points {
         if !labels.contains(&p.label.as_str()) {
@@ -154,7 +188,11 @@ fn paint(
             EmptyElement::at((p.changes_per_minute, p.physiological))
                 + Circle::new((0, 0), 5, colour.filled())
                 + Text::new(
-                    format!("{}", p.hold_steps),
+                    if p.switch_cost > 0.0 {
+                        format!("c={}", p.switch_cost)
+                    } else {
+                        format!("{}", p.hold_steps)
+                    },
                     (6, -18),
                     ("sans-serif", 14).into_font().color(&colour),
                 )

@@ -109,11 +109,28 @@ fn the_frontier_tabulates_and_draws_sim_runs() {
         std::fs::write(&path, json).unwrap();
         runs.push(format!("rainbow={}", path.display()));
     }
+    // A margin on the same policy's values: fewer changes, and the report
+    // says what it cost to switch.
+    let margin = dir.join("margin.json");
+    let json = sim(&[
+        "sim",
+        "--episodes",
+        "3",
+        "--seed",
+        "7",
+        "--switch-cost",
+        "0.5",
+        "--json",
+    ]);
+    std::fs::write(&margin, json).unwrap();
+    runs.push(format!("margin={}", margin.display()));
     let png = dir.join("frontier.png");
     let mut args = vec![
         "frontier".to_string(),
         "--out".into(),
         png.display().to_string(),
+        "--estimate-from".into(),
+        "rainbow".into(),
     ];
     args.extend(runs);
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
@@ -123,9 +140,30 @@ fn the_frontier_tabulates_and_draws_sim_runs() {
         .filter(|l| l.starts_with("| rainbow"))
         .collect();
     assert_eq!(rows.len(), 2, "{table}");
-    let cpm = |row: &str| -> f64 { row.split('|').nth(6).unwrap().trim().parse().unwrap() };
+    let cell =
+        |row: &str, k: usize| -> f64 { row.split('|').nth(k).unwrap().trim().parse().unwrap() };
+    let cpm = |row: &str| cell(row, 7);
     // Held 6 ticks, the policy changes behaviour far less often.
     assert!(cpm(rows[1]) < cpm(rows[0]) / 3.0, "{table}");
+    let row = table.lines().find(|l| l.starts_with("| margin")).unwrap();
+    assert_eq!(cell(row, 3), 0.5, "{table}");
+    assert!(cpm(row) < cpm(rows[0]) / 2.0, "{table}");
+    // The estimate starts at the first rainbow run and falls with calm.
+    let estimate = |at: &str| -> f64 {
+        let row = table
+            .lines()
+            .find(|l| l.starts_with(&format!("| {at} |")))
+            .unwrap_or_else(|| panic!("no estimate at {at}: {table}"));
+        cell(row, 2)
+    };
+    assert!(
+        table.contains("sawtooth estimate through rainbow"),
+        "{table}"
+    );
+    assert!(
+        estimate("20") < estimate("55") && estimate("55") < cell(rows[0], 5) + 0.1,
+        "{table}"
+    );
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
     // Not a sim report: a clear error naming the file.
@@ -138,5 +176,18 @@ fn the_frontier_tabulates_and_draws_sim_runs() {
     assert!(!o.status.success());
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("bad.json") && e.contains("sim --json"), "{e}");
+    // An estimate through a run that is not there.
+    let o = Command::new(env!("CARGO_BIN_EXE_mini-decision"))
+        .args([
+            "frontier",
+            "--estimate-from",
+            "nobody",
+            margin.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("nobody"), "{e}");
     std::fs::remove_dir_all(dir).ok();
 }
