@@ -240,9 +240,10 @@ pub fn train_off_policy(
     while !progress.spent(budget) && !stop.load(Ordering::Relaxed) {
         let metrics = loop {
             let action = learner.explore(&obs, progress.env_steps(), running);
-            let cost = match running {
-                Some(r) if r != action => lp.switch_cost,
-                _ => 0.0,
+            // Keeping what runs (or acting once it ended) earns the cost.
+            let commit = match running {
+                Some(r) if r != action => 0.0,
+                _ => lp.switch_cost,
             };
             let s = task.step(action);
             let next = normalise(&s.obs);
@@ -253,7 +254,7 @@ pub fn train_off_policy(
                 obs: &obs,
                 action,
                 reward: s.reward as f32,
-                cost,
+                commit,
                 next_obs: &next,
                 running,
                 end: StepEnd::of(s.terminated, s.truncated),

@@ -8,9 +8,10 @@ use std::collections::VecDeque;
 /// One stored transition: `reward` is the discounted n-step return and
 /// `discount` the factor on the bootstrap value at `next_obs` (gamma^k, or 0
 /// when the episode terminated inside the k steps; a truncation still
-/// bootstraps). Under a switching cost `reward` has the costs of the
-/// switches after the first step taken off, and `running` is the behaviour
-/// still running at `next_obs`: the bootstrap pays the cost to leave it.
+/// bootstraps). Under a switching cost `reward` has the commitment rewards
+/// of the steps after the first added, and `running` is the behaviour still
+/// running at `next_obs` (none where it ended for a reason of its own):
+/// the bootstrap earns the cost only by keeping it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Transition {
     pub obs: Vec<f32>,
@@ -27,8 +28,12 @@ pub struct Step<'a> {
     pub obs: &'a [f32],
     pub action: usize,
     pub reward: f32,
-    /// The switching cost this step's action paid (0 without one).
-    pub cost: f32,
+    /// What this step earned for commitment: the switching cost for keeping
+    /// the running behaviour (or for any action once it ended for a reason
+    /// of its own), 0 for leaving it or without a switching cost. Paid as a
+    /// bonus for staying rather than a charge for leaving, so that ending
+    /// the episode never saves costs to come.
+    pub commit: f32,
     pub next_obs: &'a [f32],
     /// The behaviour running at `next_obs`, that switching away from costs:
     /// none without a switching cost, or where the behaviour ended.
@@ -61,7 +66,7 @@ impl StepEnd {
 pub struct NStep {
     n: usize,
     gamma: f32,
-    /// Observation, action, reward and switching cost of each step.
+    /// Observation, action, reward and commitment reward of each step.
     pending: VecDeque<(Vec<f32>, usize, f32, f32)>,
 }
 
@@ -79,7 +84,7 @@ impl NStep {
     /// window is full, all pending ones when the episode ended).
     pub fn push(&mut self, step: Step<'_>, out: &mut Vec<Transition>) {
         self.pending
-            .push_back((step.obs.to_vec(), step.action, step.reward, step.cost));
+            .push_back((step.obs.to_vec(), step.action, step.reward, step.commit));
         let terminated = step.end == StepEnd::Terminated;
         let ended = step.end != StepEnd::Continues;
         if !ended && self.pending.len() < self.n {
@@ -89,14 +94,15 @@ impl NStep {
             let k = self.pending.len();
             let mut ret = 0.0;
             let mut g = 1.0;
-            for (_, _, r, cost) in &self.pending {
-                ret += g * (r - cost);
+            for (_, _, r, commit) in &self.pending {
+                ret += g * (r + commit);
                 g *= self.gamma;
             }
-            let (o, a, _, first_cost) = self.pending.pop_front().expect("non-empty");
-            // The first step's own cost is the decision's, not the value's:
-            // its state does not say what ran before (see `ValueLearner`).
-            ret += first_cost;
+            let (o, a, _, first) = self.pending.pop_front().expect("non-empty");
+            // The first step's own commitment is the decision's, not the
+            // value's: its state does not say what ran before (see
+            // `ValueLearner`).
+            ret -= first;
             out.push(Transition {
                 obs: o,
                 action: a,
@@ -370,7 +376,7 @@ mod tests {
             obs,
             action,
             reward,
-            cost: 0.0,
+            commit: 0.0,
             next_obs: next,
             running: None,
             end,
@@ -413,33 +419,33 @@ mod tests {
     }
 
     #[test]
-    fn switching_costs_after_the_first_step_come_off_the_return() {
+    fn commitment_rewards_after_the_first_step_add_to_the_return() {
         let mut ns = NStep::new(2, 0.5);
         let mut out = Vec::new();
         let o = [vec![0.0], vec![1.0], vec![2.0], vec![3.0]];
-        let costly = |i: usize, action, cost, running| Step {
+        let step = |i: usize, action, commit, running| Step {
             obs: &o[i],
             action,
             reward: 1.0,
-            cost,
+            commit,
             next_obs: &o[i + 1],
             running,
             end: StepEnd::Continues,
         };
-        // A switch into action 1 (its own cost stays with the decision),
-        // then a switch into 2 that the window pays, then 2 runs on.
-        ns.push(costly(0, 1, 0.25, Some(1)), &mut out);
-        ns.push(costly(1, 2, 0.25, Some(2)), &mut out);
-        ns.push(costly(2, 2, 0.0, Some(2)), &mut out);
+        // A switch into action 1 (what it earned stays with the decision),
+        // a switch into 2 that earns nothing, then 2 kept, earning 0.25.
+        ns.push(step(0, 1, 0.0, Some(1)), &mut out);
+        ns.push(step(1, 2, 0.0, Some(2)), &mut out);
+        ns.push(step(2, 2, 0.25, Some(2)), &mut out);
         let got: Vec<(f32, Option<usize>)> = out.iter().map(|t| (t.reward, t.running)).collect();
-        // 1 + 0.5 * (1 - 0.25) and 1 + 0.5 * 1; each leaves 2 running.
-        assert_eq!(got, vec![(1.375, Some(2)), (1.5, Some(2))]);
+        // 1 + 0.5 * 1 and 1 + 0.5 * (1 + 0.25); each leaves 2 running.
+        assert_eq!(got, vec![(1.5, Some(2)), (1.625, Some(2))]);
         out.clear();
-        // A terminal state has nothing running to leave.
+        // A terminal state has nothing running to keep.
         ns.push(
             Step {
                 end: StepEnd::Terminated,
-                ..costly(2, 2, 0.0, Some(2))
+                ..step(2, 2, 0.25, Some(2))
             },
             &mut out,
         );

@@ -11,11 +11,14 @@
 //! next-state targets on the host, then the loss on the online net.
 //!
 //! A switching cost `c` (decision 0033) changes the MDP to one whose state
-//! holds the running behaviour `r` and whose reward pays `c` to leave it.
-//! Its values factor as `Q(s, r, a) = Q0(s, a) - c [a != r]`, where `Q0`
-//! bootstraps from `max_b Q0(s', b) - c [b != a]`: the net learns `Q0` from
-//! the 11 inputs alone, and a decision adds `c` to the running action's
-//! value. The inputs and the policy file's contract stay as they are.
+//! holds the running behaviour `r` and whose reward earns `c` a step for
+//! keeping it (or for any action once it ended for a reason of its own):
+//! leaving costs `c`, and as a bonus rather than a charge it never makes
+//! ending the episode pay. Its values factor as `Q(s, r, a) = Q0(s, a) +
+//! c [a = r]`, where `Q0` bootstraps from `max_b Q0(s', b) + c [b = a]`: the
+//! net learns `Q0` from the 11 inputs alone, and a decision adds `c` to the
+//! running action's value. The inputs and the policy file's contract stay
+//! as they are.
 
 use super::distributional::Support;
 use super::hyper::{Loss, TargetUpdate, ValueHyper};
@@ -243,11 +246,12 @@ impl ValueLearner {
                 .map(|(q, next)| m.greedy(next, q))
                 .collect(),
         };
-        // The cost the bootstrap action pays, discounted like its value.
+        // What the bootstrap action earns for commitment, discounted like
+        // its value: nothing for leaving the running behaviour.
         let rewards: Vec<f32> = (0..b)
             .map(|i| match batch.running[i] {
-                Some(r) if r != next_actions[i] => batch.rewards[i] - batch.discounts[i] * cost,
-                _ => batch.rewards[i],
+                Some(r) if r != next_actions[i] => batch.rewards[i],
+                _ => batch.rewards[i] + batch.discounts[i] * cost,
             })
             .collect();
 

@@ -11,7 +11,10 @@
 //!   all but met, so nearly every hold ended at once, at 99 changes a
 //!   minute.)
 //! - another need turns critical: a motivation it does not serve crosses
-//!   [`CRITICAL_MOTIVATION`].
+//!   [`CRITICAL_MOTIVATION`];
+//! - a critical need it does not serve can now be served: the light went
+//!   out while sleep is critical, the user came while a need that wants
+//!   the user is.
 
 use super::{Action, Model, Need, Observation, Process};
 
@@ -56,12 +59,20 @@ impl Model {
             _ if self.clears(held).is_some() => now[9] == 0.0 && before[9] != 0.0,
             _ => false,
         };
+        let opened = |need: Need| match need {
+            Need::None => false,
+            Need::User => user && before[8] == 0.0,
+            Need::Dark => !lit && before[7] != 0.0,
+        };
         // Called every step in training: no allocation here.
         let critical = Process::ALL.into_iter().any(|p| {
             let i = p.index();
-            !self.serves(held, p)
-                && before[i] < CRITICAL_MOTIVATION
-                && now[i] >= CRITICAL_MOTIVATION
+            let crossed = before[i] < CRITICAL_MOTIVATION && now[i] >= CRITICAL_MOTIVATION;
+            let servable = now[i] >= CRITICAL_MOTIVATION
+                && Action::ALL
+                    .into_iter()
+                    .any(|a| self.serves(a, p) && opened(self.needs(a)));
+            !self.serves(held, p) && (crossed || servable)
         });
         cannot || done || critical
     }

@@ -40,6 +40,32 @@ fn an_agenda_event_ends_any_hold() {
 }
 
 #[test]
+fn a_critical_need_that_can_now_be_served_ends_a_hold() {
+    let m = model();
+    // Sleep (index 0) critical in the light: nothing to do about it yet.
+    let mut lit = calm();
+    lit[0] = CRITICAL_MOTIVATION + 10.0;
+    assert!(!m.hold_ends(&lit, &lit, Action::PlayAlone));
+    // The light goes out: the hold ends, and it would not for a mild need.
+    let mut dark = lit;
+    dark[7] = 0.0;
+    assert!(m.hold_ends(&lit, &dark, Action::PlayAlone));
+    let (mut mild_lit, mut mild_dark) = (calm(), dark);
+    mild_lit[0] = 5.0;
+    mild_dark[0] = 5.0;
+    assert!(!m.hold_ends(&mild_lit, &mild_dark, Action::PlayAlone));
+    // The user comes while a need that wants the user (index 1, play with
+    // the user) is critical.
+    let mut alone = calm();
+    alone[8] = 0.0;
+    alone[1] = CRITICAL_MOTIVATION + 10.0;
+    let mut came = alone;
+    came[8] = 1.0;
+    assert!(m.hold_ends(&alone, &came, Action::PlayAlone));
+    assert!(!m.hold_ends(&alone, &came, Action::PlayWithUser));
+}
+
+#[test]
 fn a_behaviour_that_can_no_longer_act_ends() {
     let m = model();
     let mut gone = calm();

@@ -364,10 +364,11 @@ fn a_switching_cost_is_learnt_as_a_reason_to_keep_what_runs() {
     let (free, switches) = alternating_after_training(None);
     assert!(near(&free, [2.0, 1.8]), "{free:?}");
     assert_eq!(switches, 9);
-    // At cost 0.5 the values bootstrap from keeping what runs:
-    // x = 1 + 0.5 y, y = 0.8 + 0.5 x, so (28/15, 26/15), not the free
-    // values less a margin; and the running action stays.
+    // At cost 0.5 the values bootstrap from keeping what runs, which earns
+    // 0.5 a step: x = 1 + 0.5 (y + 0.5), y = 0.8 + 0.5 (x + 0.5), so
+    // (71/30, 67/30), not the free values plus a margin; and the running
+    // action stays.
     let (costly, switches) = alternating_after_training(Some(0.5));
-    assert!(near(&costly, [28.0 / 15.0, 26.0 / 15.0]), "{costly:?}");
+    assert!(near(&costly, [71.0 / 30.0, 67.0 / 30.0]), "{costly:?}");
     assert_eq!(switches, 0);
 }
