@@ -265,6 +265,7 @@ impl SacHyper {
             // Discrete SAC here reproduces the comparison; commitment is
             // the value learners'.
             switch_cost: 0.0,
+            switch_cost_ramp: None,
         }
     }
 }
