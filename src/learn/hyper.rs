@@ -122,12 +122,6 @@ pub struct ValueHyper {
     /// for free. Well-being is still measured on the reward without it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub switch_cost: Option<f64>,
-    /// Optional: environment steps over which the switching cost grows
-    /// from 0 to `switch_cost`, so that the learner knows how to keep Mini
-    /// alive before it learns what switching costs (at the full cost from
-    /// the start, half the seeds learnt never to switch and died).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub switch_cost_ramp: Option<u64>,
     /// Training episodes, when the recipe fixes them (`train --episodes`
     /// overrides).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -205,21 +199,6 @@ pub struct LearningRateDecay {
 }
 
 impl ValueHyper {
-    /// The switching cost `env_steps` into training.
-    pub fn switch_cost_at(&self, env_steps: u64) -> f32 {
-        let cost = self.switch_cost.unwrap_or(0.0);
-        let at = match self.switch_cost_ramp {
-            Some(steps) => Linear {
-                start: 0.0,
-                end: cost,
-                steps,
-            }
-            .at(env_steps),
-            None => cost,
-        };
-        at as f32
-    }
-
     /// The learning rate of update number `update` (0-based).
     pub fn learning_rate_at(&self, update: u64) -> f64 {
         match self.learning_rate_decay {
@@ -498,24 +477,6 @@ mod tests {
         Algo::Rainbow
             .preset_yaml()
             .replace("\nadam_eps:", &format!("\n{line}\nadam_eps:"))
-    }
-
-    #[test]
-    fn a_switching_cost_ramps_up_and_is_checked() {
-        let parse = |lines: &str| ValueHyper::from_yaml(&rainbow_with(lines), "t");
-        let h = parse("switch_cost: 1.5\nswitch_cost_ramp: 100").unwrap();
-        assert_eq!(h.switch_cost_at(0), 0.0);
-        assert_eq!(h.switch_cost_at(50), 0.75);
-        assert_eq!(h.switch_cost_at(1000), 1.5);
-        assert_eq!(parse("switch_cost: 1.5").unwrap().switch_cost_at(0), 1.5);
-        assert_eq!(
-            ValueHyper::from_yaml(&rainbow_with(""), "t")
-                .unwrap()
-                .switch_cost_at(9),
-            0.0
-        );
-        let err = parse("switch_cost: -1").unwrap_err().to_string();
-        assert!(err.contains("switch_cost"), "{err}");
     }
 
     #[test]

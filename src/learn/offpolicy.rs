@@ -139,22 +139,8 @@ pub struct ReplayLoop {
     pub learning_starts: u64,
     pub train_every: u64,
     pub prioritized: Option<Prioritized>,
-    /// What switching from a running behaviour to another costs (0: none),
-    /// reached after `switch_cost_ramp` environment steps.
+    /// What switching from a running behaviour to another costs (0: none).
     pub switch_cost: f32,
-    pub switch_cost_ramp: Option<u64>,
-}
-
-impl ReplayLoop {
-    /// The switching cost `env_steps` into training.
-    fn switch_cost_at(&self, env_steps: u64) -> f32 {
-        match self.switch_cost_ramp {
-            Some(steps) if steps > 0 => {
-                self.switch_cost * (env_steps as f32 / steps as f32).min(1.0)
-            }
-            _ => self.switch_cost,
-        }
-    }
 }
 
 impl ValueHyper {
@@ -168,7 +154,6 @@ impl ValueHyper {
             train_every: self.train_every,
             prioritized: self.prioritized.clone(),
             switch_cost: self.switch_cost.unwrap_or(0.0) as f32,
-            switch_cost_ramp: self.switch_cost_ramp,
         }
     }
 }
@@ -184,7 +169,6 @@ pub trait OffPolicy: Snapshot {
 impl OffPolicy for ValueLearner {
     fn explore(&mut self, obs: &[f32], env_steps: u64, running: Option<usize>) -> usize {
         let epsilon = self.hyper().epsilon.at(env_steps);
-        self.set_switch_cost(self.hyper().switch_cost_at(env_steps));
         self.act(obs, epsilon, running)
     }
 
@@ -259,7 +243,7 @@ pub fn train_off_policy(
             // Keeping what runs (or acting once it ended) earns the cost.
             let commit = match running {
                 Some(r) if r != action => 0.0,
-                _ => lp.switch_cost_at(progress.env_steps()),
+                _ => lp.switch_cost,
             };
             let s = task.step(action);
             let next = normalise(&s.obs);

@@ -265,7 +265,6 @@ impl SacHyper {
             // Discrete SAC here reproduces the comparison; commitment is
             // the value learners'.
             switch_cost: 0.0,
-            switch_cost_ramp: None,
         }
     }
 }

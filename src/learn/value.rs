@@ -63,8 +63,6 @@ pub struct ValueLearner {
     updates: u64,
     inputs: usize,
     mask: Option<Masking>,
-    /// The switching cost now (it may grow over training).
-    cost: f32,
 }
 
 /// An action mask over the learner's normalised inputs.
@@ -123,7 +121,6 @@ impl ValueLearner {
             updates: 0,
             inputs,
             mask: None,
-            cost: hp.switch_cost_at(0),
             hp: hp.clone(),
             train_dev,
             dev,
@@ -199,15 +196,9 @@ impl ValueLearner {
         }
     }
 
-    /// What leaving a running behaviour costs now (0 without a switching
-    /// cost).
+    /// What leaving a running behaviour costs (0 without a switching cost).
     pub fn switch_cost(&self) -> f32 {
-        self.cost
-    }
-
-    /// The switching cost from now on (the off-policy loop ramps it).
-    pub fn set_switch_cost(&mut self, cost: f32) {
-        self.cost = cost;
+        self.hp.switch_cost.unwrap_or(0.0) as f32
     }
 
     /// One gradient step on a sampled batch.
