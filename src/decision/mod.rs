@@ -55,6 +55,9 @@ struct Shadow {
     policy: Box<dyn Policy>,
     agreed: u64,
     compared: u64,
+    /// What the shadow would be running, for one that commits (its own
+    /// switching cost, as if it acted).
+    running: Option<Action>,
 }
 
 /// What one tick produced.
@@ -172,6 +175,7 @@ impl DecisionLoop {
             policy,
             agreed: 0,
             compared: 0,
+            running: None,
         });
     }
 
@@ -268,13 +272,22 @@ impl DecisionLoop {
         if fallback {
             self.counters.policy_faults += 1;
         }
+        let model = &self.model;
         let shadow_action = self.shadow.as_mut().map(|s| {
+            let cost = s.policy.switch_cost();
+            let running = s
+                .running
+                .filter(|r| cost > 0.0 && !before.is_some_and(|b| model.hold_ends(&b, &obs, *r)));
             let a = s
                 .policy
                 .decide(Situation::observed(&obs))
                 .ok()
                 .filter(|d| d.is_finite())
-                .map(|d| d.action);
+                .map(|d| match (running, d.values) {
+                    (Some(r), Some(v)) => committed(&v, r, cost),
+                    _ => d.action,
+                });
+            s.running = a;
             // Compared with the active policy's choices only: on a fallback
             // tick the heuristic chose. A failed shadow disagrees.
             if !fallback {

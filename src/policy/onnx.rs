@@ -390,10 +390,11 @@ impl Policy for OnnxPolicy {
     }
 }
 
-/// The shipped Rainbow policy, embedded so that `sim` runs anywhere (see
+/// The shipped default, Rainbow trained to commit (a switching cost,
+/// decision 0033), embedded so that `sim` runs anywhere (see
 /// models/README.md).
-pub const DEFAULT_POLICY: &[u8] = include_bytes!("../../models/rainbow.onnx");
-pub const DEFAULT_POLICY_NAME: &str = "embedded models/rainbow.onnx";
+pub const DEFAULT_POLICY: &[u8] = include_bytes!("../../models/rainbow-committed.onnx");
+pub const DEFAULT_POLICY_NAME: &str = "embedded models/rainbow-committed.onnx";
 
 impl OnnxPolicy {
     /// The embedded default policy.

@@ -184,7 +184,7 @@ fn bad_files_are_refused_with_their_name_and_problem() {
 fn golden_decisions_of_the_shipped_policy_on_the_fixture() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
     let (actions, summary) = replayed(&dir.join("session-2min-seed3.mcap"));
-    assert_eq!(summary.policy_id, "af9ba52c881c");
+    assert_eq!(summary.policy_id, "f94393cb37d6");
     let csv: String = std::iter::once("tick,action\n".to_string())
         .chain(actions.iter().enumerate().map(|(k, a)| {
             let name = mini_decision::decision::action_of_code(*a).unwrap().name();

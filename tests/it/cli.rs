@@ -161,7 +161,7 @@ fn human_output_has_a_line_per_episode_and_a_summary() {
     let shipped = mini_decision::policy::onnx::OnnxPolicy::shipped().unwrap();
     assert!(
         lines[4].starts_with(&format!(
-            "{} (rainbow from embedded models/rainbow.onnx) over 4 episodes",
+            "{} (rainbow from embedded models/rainbow-committed.onnx; switching costs 1.5) over 4 episodes",
             shipped.id()
         )),
         "the shipped policy is the default: {}",
@@ -290,10 +290,11 @@ fn replay_expect_guards_the_golden_decisions_and_compare_reports_disagreement() 
         "replay",
         &bag,
         "--compare",
-        &format!("{models}/rainbow.onnx"),
+        &format!("{models}/rainbow-committed.onnx"),
         "--json",
     ]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // The shadow commits as it would if it acted.
     assert_eq!(v["shadow_agreement"], 1.0);
     let o = run(&[
         "replay",

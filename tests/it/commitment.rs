@@ -120,9 +120,12 @@ fn the_frontier_tabulates_and_draws_sim_runs() {
     let dir = std::env::temp_dir().join(format!("mini-frontier-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let mut runs = Vec::new();
+    let per_step = concat!(env!("CARGO_MANIFEST_DIR"), "/models/rainbow.onnx");
     for hold in ["1", "6"] {
         let json = sim(&[
             "sim",
+            "--policy",
+            per_step,
             "--episodes",
             "3",
             "--seed",
@@ -140,6 +143,8 @@ fn the_frontier_tabulates_and_draws_sim_runs() {
     let margin = dir.join("margin.json");
     let json = sim(&[
         "sim",
+        "--policy",
+        per_step,
         "--episodes",
         "3",
         "--seed",
