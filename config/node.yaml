@@ -5,7 +5,7 @@
 mini_decision:
   ros__parameters:
     # Active policy (live): relative to models_dir, or absolute inside it.
-    # Empty: the policy embedded in the binary (models/rainbow.onnx).
+    # Empty: the policy embedded in the binary (models/rainbow-committed.onnx).
     policy_path: ""
     # Candidate policy evaluated beside the active one, never acting (live).
     shadow_policy_path: ""
