@@ -197,22 +197,33 @@ impl OnnxPolicy {
                 )));
             }
         }
-        let hold_steps = match metadata.get(HOLD_KEY) {
-            None => 1,
-            Some(v) => v
-                .parse::<u32>()
-                .ok()
-                .filter(|k| (1..=100).contains(k))
-                .ok_or_else(|| fail(format!("{HOLD_KEY} is {v:?}, not a count of 1 to 100")))?,
-        };
-        let switch_cost = match metadata.get(SWITCH_KEY) {
-            None => 0.0,
-            Some(v) => v
-                .parse::<f32>()
-                .ok()
-                .filter(|c| (0.0..=1000.0).contains(c))
-                .ok_or_else(|| fail(format!("{SWITCH_KEY} is {v:?}, not a cost of 0 to 1000")))?,
-        };
+        // Optional numbers: absent, the default; present, in range or refused.
+        fn number<T: std::str::FromStr + PartialOrd>(
+            metadata: &BTreeMap<String, String>,
+            key: &str,
+            default: T,
+            range: std::ops::RangeInclusive<T>,
+            what: &str,
+        ) -> Result<T, String> {
+            match metadata.get(key) {
+                None => Ok(default),
+                Some(v) => v
+                    .parse::<T>()
+                    .ok()
+                    .filter(|x| range.contains(x))
+                    .ok_or_else(|| format!("{key} is {v:?}, not {what}")),
+            }
+        }
+        let hold_steps =
+            number(&metadata, HOLD_KEY, 1, 1..=100, "a count of 1 to 100").map_err(fail)?;
+        let switch_cost = number(
+            &metadata,
+            SWITCH_KEY,
+            0.0,
+            0.0..=1000.0,
+            "a cost of 0 to 1000",
+        )
+        .map_err(fail)?;
         let graph = proto
             .graph
             .as_ref()

@@ -121,8 +121,8 @@ fn the_frontier_tabulates_and_draws_sim_runs() {
     std::fs::create_dir_all(&dir).unwrap();
     let mut runs = Vec::new();
     let per_step = concat!(env!("CARGO_MANIFEST_DIR"), "/models/rainbow.onnx");
-    for hold in ["1", "6"] {
-        let json = sim(&[
+    let sim_with = |flag: &str, value: &str| {
+        sim(&[
             "sim",
             "--policy",
             per_step,
@@ -130,29 +130,20 @@ fn the_frontier_tabulates_and_draws_sim_runs() {
             "3",
             "--seed",
             "7",
-            "--hold-steps",
-            hold,
+            flag,
+            value,
             "--json",
-        ]);
+        ])
+    };
+    for hold in ["1", "6"] {
         let path = dir.join(format!("rainbow-{hold}.json"));
-        std::fs::write(&path, json).unwrap();
+        std::fs::write(&path, sim_with("--hold-steps", hold)).unwrap();
         runs.push(format!("rainbow={}", path.display()));
     }
     // A margin on the same policy's values: fewer changes, and the report
     // says what it cost to switch.
     let margin = dir.join("margin.json");
-    let json = sim(&[
-        "sim",
-        "--policy",
-        per_step,
-        "--episodes",
-        "3",
-        "--seed",
-        "7",
-        "--switch-cost",
-        "0.5",
-        "--json",
-    ]);
+    let json = sim_with("--switch-cost", "0.5");
     std::fs::write(&margin, json).unwrap();
     runs.push(format!("margin={}", margin.display()));
     let png = dir.join("frontier.png");

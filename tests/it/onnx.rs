@@ -294,27 +294,27 @@ fn malformed_policies_are_refused_with_the_reason() {
         &edit(&good, |m| m.graph.as_mut().unwrap().output.clear()),
         "needs exactly one output (action_values), found 0",
     );
-    // A policy trained to hold its decisions says how long; nonsense is refused.
-    let hold = |v: &str| {
-        let v = v.to_string();
+    // A policy trained to hold its decisions says how long, one trained to
+    // commit what switching costs; nonsense is refused.
+    let with = |key: &str, v: &str| {
+        let (key, v) = (format!("mini_decision.{key}"), v.to_string());
         edit(&good, move |m| {
-            m.metadata_props.push(pb::StringStringEntryProto {
-                key: "mini_decision.hold_steps".into(),
-                value: v,
-            })
+            m.metadata_props
+                .push(pb::StringStringEntryProto { key, value: v })
         })
     };
     for bad in ["0", "-3", "6.5", "1000"] {
-        refused(&hold(bad), "mini_decision.hold_steps is");
+        refused(&with("hold_steps", bad), "mini_decision.hold_steps is");
     }
-    let held = OnnxPolicy::from_bytes(&hold("6"), "held.onnx").unwrap();
+    for bad in ["-0.5", "NaN", "inf", "1e9", "cheap"] {
+        refused(&with("switch_cost", bad), "mini_decision.switch_cost is");
+    }
+    let held = OnnxPolicy::from_bytes(&with("hold_steps", "6"), "held.onnx").unwrap();
     assert_eq!(held.hold_steps(), 6);
-    assert_eq!(
-        OnnxPolicy::from_bytes(&good, "g.onnx")
-            .unwrap()
-            .hold_steps(),
-        1
-    );
+    let committed = OnnxPolicy::from_bytes(&with("switch_cost", "1.5"), "c.onnx").unwrap();
+    assert_eq!(committed.switch_cost(), 1.5);
+    let plain = OnnxPolicy::from_bytes(&good, "g.onnx").unwrap();
+    assert_eq!((plain.hold_steps(), plain.switch_cost()), (1, 0.0));
     refused(
         &edit(&good, |m| {
             m.graph.as_mut().unwrap().output[0].name = "q".into()
