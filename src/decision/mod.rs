@@ -19,7 +19,7 @@ pub use persist::{InvalidState, SavedState, StateFileError};
 use crate::env::{Behaviours, social_wellbeing};
 use crate::model::{Action, Derived, Model, Observation, Process, State};
 use crate::msg;
-use crate::policy::{Heuristic, Policy, Situation, committed};
+use crate::policy::{Decision, Heuristic, Policy, Situation, committed};
 use std::time::{Duration, Instant};
 
 /// The `ActionCommand` constant of an action.
@@ -255,13 +255,12 @@ impl DecisionLoop {
                 let (action, values, fault) = self.decide(&obs);
                 // A policy trained with a switching cost keeps what runs
                 // unless another action is better by that cost.
-                let cost = self.policy.switch_cost();
-                let action = match (self.action, &values) {
-                    (Some(running), Some(v)) if cost > 0.0 && !(held_ends || ended) => {
-                        committed(v, running, cost)
-                    }
-                    _ => action,
-                };
+                let running = self.action.filter(|_| !(held_ends || ended));
+                let action = committed(
+                    &Decision { action, values },
+                    running,
+                    self.policy.switch_cost(),
+                );
                 let action = self.instead_of_refused(action, values.as_ref(), now_ns);
                 let hold = fault.is_none() && self.policy.hold_steps() > 1;
                 self.holding = hold.then_some((action, 1));
@@ -274,19 +273,15 @@ impl DecisionLoop {
         }
         let model = &self.model;
         let shadow_action = self.shadow.as_mut().map(|s| {
-            let cost = s.policy.switch_cost();
             let running = s
                 .running
-                .filter(|r| cost > 0.0 && !before.is_some_and(|b| model.hold_ends(&b, &obs, *r)));
+                .filter(|r| !before.is_some_and(|b| model.hold_ends(&b, &obs, *r)));
             let a = s
                 .policy
                 .decide(Situation::observed(&obs))
                 .ok()
                 .filter(|d| d.is_finite())
-                .map(|d| match (running, d.values) {
-                    (Some(r), Some(v)) => committed(&v, r, cost),
-                    _ => d.action,
-                });
+                .map(|d| committed(&d, running, s.policy.switch_cost()));
             s.running = a;
             // Compared with the active policy's choices only: on a fallback
             // tick the heuristic chose. A failed shadow disagrees.

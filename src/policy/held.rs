@@ -77,11 +77,7 @@ impl<P: Policy> Policy for Held<P> {
         }
         let mut d = self.inner.decide(situation)?;
         let cost = self.switch_cost();
-        if let (Some((r, _)), Some(v)) = (running, d.values)
-            && cost > 0.0
-        {
-            d.action = committed(&v, r.action, cost);
-        }
+        d.action = committed(&d, running.map(|(r, _)| r.action), cost);
         self.held = Some((d, 1));
         Ok(d)
     }

@@ -29,13 +29,18 @@ pub fn greedy(values: &[f32]) -> usize {
     best
 }
 
-/// What a policy that pays `cost` to switch does with `values` while
+/// What a policy that pays `cost` to switch does with its decision while
 /// `running` runs: the greedy action once the running one's value is
-/// raised by the cost (the switch-cost MDP's choice, decision 0033).
-pub fn committed(values: &[f32; Action::COUNT], running: Action, cost: f32) -> Action {
-    let mut v = *values;
-    v[running.index()] += cost;
-    Action::ALL[greedy(&v)]
+/// raised by the cost (the switch-cost MDP's choice, decision 0033); the
+/// decision as it is with nothing running, no cost or no values.
+pub fn committed(decision: &Decision, running: Option<Action>, cost: f32) -> Action {
+    match (running, decision.values) {
+        (Some(r), Some(mut v)) if cost > 0.0 => {
+            v[r.index()] += cost;
+            Action::ALL[greedy(&v)]
+        }
+        _ => decision.action,
+    }
 }
 
 /// What a policy decides from: the 11-variable observation, and in the
