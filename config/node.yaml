@@ -53,6 +53,12 @@ mini_decision:
     # topics.behaviour). Empty: no feedback, each command is credited as
     # performed (read at start).
     behaviour_action: ""
+    # Behaviours this robot cannot run (a broken motor, no speaker), as
+    # comma-separated action names (e.g. "play_alone,talk"): never commanded,
+    # decisions are made among the others; /diagnostics names them (live).
+    # A behaviour the layer refuses or aborts three times in a row is
+    # reported unavailable too, and asked for ever more rarely.
+    unavailable_behaviours: ""
     # Topic names before remapping (-r from:=to also works); relative, so that
     # the node's namespace (-r __ns:=/robot1) moves them.
     topics:

@@ -98,6 +98,14 @@ impl Recorder {
         Ok(())
     }
 
+    /// A new file from `state` now, whatever the current one's size or
+    /// age: the loop's configuration changed in a way that its state file
+    /// carries (the behaviours unavailable by the deployment's word).
+    pub fn restart_from(&mut self, state: SavedState) -> Result<(), BagError> {
+        self.start = state;
+        self.rotate()
+    }
+
     /// Records one message on `topic` (received, or published, at `log_ns`).
     pub fn write<T: Serialize>(
         &mut self,

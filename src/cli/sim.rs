@@ -1,13 +1,14 @@
 //! `mini-decision sim`: baselines in the simulated world.
 
 use super::{ModelArgs, SimWorldArgs};
-use anyhow::{Result, ensure};
+use anyhow::{Result, anyhow, ensure};
 use clap::{Args, ValueEnum};
 use mini_decision::env::{
     BehaviourSummary, Behaviours, DEFAULT_MAX_STEPS, End, Env, EnvOptions, EpisodeSummary,
     MeanSummary,
 };
-use mini_decision::eval::run_episodes;
+use mini_decision::eval::{LayerConfig, SimLayer, run_episodes_with};
+use mini_decision::model::Action;
 use mini_decision::policy::onnx::OnnxPolicy;
 use mini_decision::policy::{Baseline, Held, Planner, PlannerConfig, Policy};
 
@@ -53,6 +54,20 @@ pub struct SimArgs {
     /// switching cost the file was trained with, else none).
     #[arg(long, value_name = "COST")]
     switch_cost: Option<f32>,
+    /// The behaviour layer refuses this behaviour: always (`play_alone`), or
+    /// with a chance (`talk=0.3`). Repeatable. Decisions are made among the
+    /// others, as on the robot: a refused behaviour is put aside for 10 s,
+    /// twice as long each time it fails again.
+    #[arg(long, value_name = "ACTION[=CHANCE]")]
+    refuses: Vec<String>,
+    /// The behaviour layer aborts this behaviour so many seconds after it
+    /// starts (`play_with_user=1`). Repeatable.
+    #[arg(long, value_name = "ACTION=SECONDS")]
+    aborts: Vec<String>,
+    /// Behaviours unavailable by the deployment's word (the node's
+    /// `unavailable_behaviours`): never asked for. Repeatable.
+    #[arg(long, value_name = "ACTION")]
+    unavailable: Vec<String>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
@@ -70,6 +85,53 @@ enum InitArg {
     Ideal,
 }
 
+/// The simulated behaviour layer of `--refuses`, `--aborts` and
+/// `--unavailable`.
+fn layer_config(args: &SimArgs) -> Result<LayerConfig> {
+    let action = |name: &str, flag: &str| -> Result<Action> {
+        let a: Action = name
+            .trim()
+            .parse()
+            .map_err(|e: mini_decision::model::UnknownAction| anyhow!("{flag}: {e}"))?;
+        ensure!(
+            a != Action::Wait,
+            "{flag}: wait asks nothing of the behaviour layer, it cannot be refused"
+        );
+        Ok(a)
+    };
+    let mut cfg = LayerConfig::default();
+    for r in &args.refuses {
+        let (name, chance) = match r.split_once('=') {
+            Some((n, c)) => (n, c.trim().parse::<f64>().ok()),
+            None => (r.as_str(), Some(1.0)),
+        };
+        let a = action(name, "--refuses")?;
+        let chance = chance
+            .filter(|c| (0.0..=1.0).contains(c))
+            .ok_or_else(|| anyhow!("--refuses {r}: the chance must be a number in 0..1"))?;
+        cfg.refuse[a.index()] = chance;
+    }
+    for r in &args.aborts {
+        let (name, secs) = r
+            .split_once('=')
+            .ok_or_else(|| anyhow!("--aborts {r}: expected ACTION=SECONDS"))?;
+        let a = action(name, "--aborts")?;
+        let secs = secs
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|s| s.is_finite() && *s > 0.0)
+            .ok_or_else(|| anyhow!("--aborts {r}: the seconds must be a positive number"))?;
+        cfg.abort_after_s[a.index()] = Some(secs);
+    }
+    for r in &args.unavailable {
+        for name in r.split(',').filter(|n| !n.trim().is_empty()) {
+            cfg.unavailable.push(action(name, "--unavailable")?);
+        }
+    }
+    Ok(cfg)
+}
+
 fn parse_baseline(s: &str) -> Result<Baseline, String> {
     s.parse()
         .map_err(|e: mini_decision::policy::BaselineError| e.to_string())
@@ -85,6 +147,11 @@ struct Report<'a> {
     max_steps: u32,
     hold_steps: u32,
     switch_cost: f32,
+    /// What the simulated behaviour layer refuses or aborts (empty: it
+    /// does everything it is asked), and how often it did.
+    behaviour_layer: String,
+    layer_refused: u64,
+    layer_aborted: u64,
     model_config_sha256: &'a str,
     sim_config_sha256: String,
     wall_s: f64,
@@ -106,6 +173,7 @@ pub fn run(args: &SimArgs) -> Result<()> {
         args.switch_cost.is_none_or(|c| c.is_finite() && c >= 0.0),
         "--switch-cost must be a number of at least 0"
     );
+    let layer_cfg = layer_config(args)?;
     let model = args.model.load()?;
     let sim = args.world.load(&model)?;
     let init = match args.init {
@@ -155,6 +223,12 @@ pub fn run(args: &SimArgs) -> Result<()> {
     if hold_steps > 1 || switch_cost > 0.0 {
         policy = Box::new(Held::new(policy, hold_steps, &model).switching(switch_cost));
     }
+    let layer_what = layer_cfg.describe();
+    if !layer_cfg.is_perfect() {
+        what = format!("{what}; behaviour layer: {layer_what}");
+    }
+    let mut layer =
+        (!layer_cfg.is_perfect()).then(|| SimLayer::new(layer_cfg, model.config().step_seconds));
     let options = EnvOptions {
         max_steps: args.max_steps,
         init,
@@ -165,9 +239,10 @@ pub fn run(args: &SimArgs) -> Result<()> {
     let mut env = Env::new(model, sim, options);
     let json = args.json;
     let mut pooled = Behaviours::new(env.model().config().step_seconds);
-    let episodes = run_episodes(
+    let episodes = run_episodes_with(
         &mut env,
         policy.as_mut(),
+        layer.as_mut(),
         args.episodes,
         args.seed,
         |i, e, env| {
@@ -203,6 +278,9 @@ pub fn run(args: &SimArgs) -> Result<()> {
             max_steps: args.max_steps,
             hold_steps,
             switch_cost,
+            behaviour_layer: layer_what,
+            layer_refused: layer.as_ref().map_or(0, |l| l.counts.refused),
+            layer_aborted: layer.as_ref().map_or(0, |l| l.counts.aborted),
             model_config_sha256: &model_sha,
             sim_config_sha256: sim_sha,
             wall_s,
@@ -228,6 +306,23 @@ pub fn run(args: &SimArgs) -> Result<()> {
             mean.steps,
             b.line(),
         );
+        if let Some(l) = &layer {
+            let gone: Vec<String> = l
+                .unavailable()
+                .iter()
+                .map(|(a, why)| format!("{a} ({why})"))
+                .collect();
+            println!(
+                "  behaviour layer: {} refusals, {} aborts; unavailable at the end of the last episode: {}",
+                l.counts.refused,
+                l.counts.aborted,
+                if gone.is_empty() {
+                    "none".to_string()
+                } else {
+                    gone.join(", ")
+                }
+            );
+        }
     }
     Ok(())
 }

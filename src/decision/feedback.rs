@@ -6,20 +6,34 @@
 //!
 //! A finished, refused or aborted behaviour is a decision point: the next
 //! tick decides afresh, even inside a held decision. A refused or aborted
-//! action is not commanded again for [`REFUSED_FOR_NS`], so that a layer
-//! that cannot do something now is not asked every tick.
+//! action is put aside ([`Aside`]): not commanded again for 10 s, twice as
+//! long each time it fails again, until it runs as asked; so that a layer
+//! that cannot do something is not asked every tick, and one that cannot do
+//! it at all is asked ever more rarely, and reported unavailable once.
 
-use crate::decision::{action_code, action_of_code};
+use crate::decision::action_of_code;
 use crate::model::Action;
 use crate::msg::BehaviourReport;
+use crate::policy::aside::Unavailable;
+use crate::policy::{Allowed, Aside};
 use serde::{Deserialize, Serialize};
 
 /// A report whose action or status is none of its message's constants.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct UnknownConstant;
 
-/// How long a refused or aborted action is left out of the decisions.
-pub const REFUSED_FOR_NS: i64 = 10_000_000_000;
+/// How long a refused or aborted action is first left out of the
+/// decisions.
+pub const REFUSED_FOR_NS: i64 = crate::policy::aside::FIRST_NS;
+
+/// A change in what the behaviour layer can do, for the node to say once.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Availability {
+    /// Failed so often that it counts as unavailable.
+    Lost(Unavailable),
+    /// An unavailable behaviour ran as asked again.
+    Back(Action),
+}
 
 /// The reports since the node started, and what they leave standing.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -34,10 +48,18 @@ pub struct Feedback {
     ran: Option<u8>,
     /// A behaviour ended since the last tick.
     ended: bool,
-    /// Actions left out until the given time.
+    /// The actions put aside.
+    #[serde(default)]
+    aside: Aside,
+    /// Actions left out until the given time, as files before the book
+    /// of put-aside actions wrote them (read, never written).
+    #[serde(default, skip_serializing)]
     refused: Vec<(u8, i64)>,
     /// Reports of each outcome.
     pub counts: Outcomes,
+    /// Changes of availability not yet said.
+    #[serde(skip)]
+    changes: Vec<Availability>,
 }
 
 /// How many reports said each outcome.
@@ -68,13 +90,16 @@ impl Feedback {
                 if this(&self.running) {
                     self.running = None;
                 }
+                self.ran_as_asked(code);
                 self.ended = true;
             }
+            // Cancelled by the node: it ran until it was replaced.
             BehaviourReport::STATUS_CANCELED => {
                 self.counts.canceled += 1;
                 if this(&self.running) {
                     self.running = None;
                 }
+                self.ran_as_asked(code);
             }
             BehaviourReport::STATUS_REFUSED | BehaviourReport::STATUS_ABORTED => {
                 if r.status == BehaviourReport::STATUS_REFUSED {
@@ -85,9 +110,15 @@ impl Feedback {
                 if this(&self.running) {
                     self.running = None;
                 }
-                self.refused.retain(|(x, _)| *x != code);
-                self.refused
-                    .push((code, now_ns.saturating_add(REFUSED_FOR_NS)));
+                let a = action_of_code(code).ok_or(UnknownConstant)?;
+                let why = if r.message.is_empty() {
+                    "no reason given"
+                } else {
+                    r.message.as_str()
+                };
+                if let Some(u) = self.aside.failed(a, now_ns, why) {
+                    self.changes.push(Availability::Lost(u));
+                }
                 self.ended = true;
             }
             _ => return Err(UnknownConstant),
@@ -112,10 +143,50 @@ impl Feedback {
         std::mem::take(&mut self.ended)
     }
 
+    fn ran_as_asked(&mut self, code: u8) {
+        if let Some(a) = action_of_code(code)
+            && self.aside.succeeded(a)
+        {
+            self.changes.push(Availability::Back(a));
+        }
+    }
+
     /// Whether `a` is left out of the decisions at `now_ns`.
     pub fn refused(&mut self, a: Action, now_ns: i64) -> bool {
-        self.refused.retain(|(_, until)| *until > now_ns);
-        self.refused.iter().any(|(x, _)| *x == action_code(a))
+        self.migrate();
+        self.aside.is_aside(a, now_ns)
+    }
+
+    /// The actions that may be decided at `now_ns`.
+    pub fn allowed(&mut self, now_ns: i64) -> Allowed {
+        self.migrate();
+        self.aside.allowed(now_ns)
+    }
+
+    /// The behaviours the deployment says are unavailable
+    /// (`unavailable_behaviours`), replacing those it said before.
+    pub fn set_unavailable(&mut self, actions: &[Action]) {
+        self.aside.set_configured(actions);
+    }
+
+    /// The book of put-aside behaviours.
+    pub fn aside(&self) -> &Aside {
+        &self.aside
+    }
+
+    /// The changes of availability since the last call, to be said once.
+    pub fn take_changes(&mut self) -> Vec<Availability> {
+        std::mem::take(&mut self.changes)
+    }
+
+    /// Put-aside times read from a file of the older form join the book.
+    fn migrate(&mut self) {
+        for (code, until) in std::mem::take(&mut self.refused) {
+            if let Some(a) = action_of_code(code) {
+                let first = until.saturating_sub(REFUSED_FOR_NS);
+                self.aside.failed(a, first, "refused before a restart");
+            }
+        }
     }
 
     /// The behaviour the layer runs now, as last reported.

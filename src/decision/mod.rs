@@ -19,7 +19,7 @@ pub use persist::{InvalidState, SavedState, StateFileError};
 use crate::env::{Behaviours, social_wellbeing};
 use crate::model::{Action, Derived, Model, Observation, Process, State};
 use crate::msg;
-use crate::policy::{Decision, Heuristic, Policy, Situation, committed};
+use crate::policy::{Allowed, Decision, Heuristic, Policy, Situation, committed};
 use std::time::{Duration, Instant};
 
 /// The `ActionCommand` constant of an action.
@@ -46,8 +46,9 @@ pub struct Counters {
     pub policy_faults: u64,
     /// Ticks on which a deficit was at the model's death limit.
     pub deficit_limit_ticks: u64,
-    /// Decisions put aside because the behaviour layer had refused (or
-    /// aborted) that action lately.
+    /// Ticks on which the policy's first choice was put aside (the
+    /// behaviour layer refused or aborted it lately, or it is unavailable)
+    /// and the best allowed action was decided instead.
     pub refused_substituted: u64,
 }
 
@@ -249,19 +250,28 @@ impl DecisionLoop {
         if ended {
             self.commanded = None;
         }
-        let (action, values, fault) = match self.hold_on(held_ends || ended) {
+        // Decisions are made among what the behaviour layer can run now.
+        let allowed = self.inputs.feedback.allowed(now_ns);
+        let held_allowed = self.holding.is_none_or(|(a, _)| allowed[a.index()]);
+        let (action, values, fault) = match self.hold_on(held_ends || ended || !held_allowed) {
             Some(held) => (held, None, None),
             None => {
-                let (action, values, fault) = self.decide(&obs);
+                let (first, values, fault) = self.decide(&obs, &allowed);
+                if !allowed[first.index()] {
+                    self.counters.refused_substituted += 1;
+                }
                 // A policy trained with a switching cost keeps what runs
-                // unless another action is better by that cost.
+                // unless another allowed action is better by that cost.
                 let running = self.action.filter(|_| !(held_ends || ended));
                 let action = committed(
-                    &Decision { action, values },
+                    &Decision {
+                        action: first,
+                        values,
+                    },
                     running,
                     self.policy.switch_cost(),
+                    &allowed,
                 );
-                let action = self.instead_of_refused(action, values.as_ref(), now_ns);
                 let hold = fault.is_none() && self.policy.hold_steps() > 1;
                 self.holding = hold.then_some((action, 1));
                 (action, values, fault)
@@ -276,12 +286,17 @@ impl DecisionLoop {
             let running = s
                 .running
                 .filter(|r| !before.is_some_and(|b| model.hold_ends(&b, &obs, *r)));
+            let situation = Situation {
+                observation: &obs,
+                env: None,
+                allowed,
+            };
             let a = s
                 .policy
-                .decide(Situation::observed(&obs))
+                .decide(situation)
                 .ok()
                 .filter(|d| d.is_finite())
-                .map(|d| committed(&d, running, s.policy.switch_cost()));
+                .map(|d| committed(&d, running, s.policy.switch_cost(), &allowed));
             s.running = a;
             // Compared with the active policy's choices only: on a fallback
             // tick the heuristic chose. A failed shadow disagrees.
@@ -396,40 +411,23 @@ impl DecisionLoop {
         }
     }
 
-    /// `action`, unless the behaviour layer refused it lately: then the
-    /// best of the others by the policy's values; `wait` when there are no
-    /// values (the heuristic decided) or every action is left out.
-    fn instead_of_refused(
-        &mut self,
-        action: Action,
-        values: Option<&[f32; Action::COUNT]>,
-        now_ns: i64,
-    ) -> Action {
-        let fb = &mut self.inputs.feedback;
-        if !fb.refused(action, now_ns) {
-            return action;
-        }
-        self.counters.refused_substituted += 1;
-        let mut allowed: Vec<Action> = Action::ALL
-            .into_iter()
-            .filter(|&a| !fb.refused(a, now_ns))
-            .collect();
-        match values {
-            Some(v) => allowed.sort_by(|a, b| v[b.index()].total_cmp(&v[a.index()])),
-            None => allowed.retain(|&a| a == Action::Wait),
-        }
-        allowed.first().copied().unwrap_or(Action::Wait)
-    }
-
+    /// The policy's first choice and its values; the heuristic's choice
+    /// among the `allowed` actions, and why, when the policy failed.
     fn decide(
         &mut self,
         obs: &Observation,
+        allowed: &Allowed,
     ) -> (Action, Option<[f32; Action::COUNT]>, Option<String>) {
         if let Some(why) = self.forced_fallback.take() {
-            return (self.heuristic.choose(obs), None, Some(why));
+            return (self.heuristic.choose_among(obs, allowed), None, Some(why));
         }
+        let situation = Situation {
+            observation: obs,
+            env: None,
+            allowed: *allowed,
+        };
         let started = Instant::now();
-        let result = self.policy.decide(Situation::observed(obs));
+        let result = self.policy.decide(situation);
         let elapsed = started.elapsed();
         let fault = match &result {
             Err(e) => Some(e.to_string()),
@@ -449,7 +447,7 @@ impl DecisionLoop {
         };
         match (result, fault) {
             (Ok(d), None) => (d.action, d.values, None),
-            (_, fault) => (self.heuristic.choose(obs), None, fault),
+            (_, fault) => (self.heuristic.choose_among(obs, allowed), None, fault),
         }
     }
 

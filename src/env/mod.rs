@@ -126,13 +126,21 @@ impl Env {
     }
 
     pub fn step(&mut self, action: Action) -> Result<Step, EnvError> {
+        self.step_as(action, action)
+    }
+
+    /// A step in which the robot was asked for `commanded` and performed
+    /// `performed` (its behaviour layer refused or aborted the command): the
+    /// model and the world see what was performed, the behaviour metrics
+    /// what was commanded, as the node's do.
+    pub fn step_as(&mut self, commanded: Action, performed: Action) -> Result<Step, EnvError> {
         if self.over {
             return Err(EnvError::EpisodeOver);
         }
-        let perception = self.world.perceive(&self.model, &self.state, action);
-        let t = (self.model).step(&mut self.state, &mut self.derived, action, &perception);
+        let perception = self.world.perceive(&self.model, &self.state, performed);
+        let t = (self.model).step(&mut self.state, &mut self.derived, performed, &perception);
         self.steps += 1;
-        self.stats.record(action, &t);
+        self.stats.record(commanded, &t);
         let terminated = t.death.is_some();
         let truncated = !terminated && self.steps >= self.options.max_steps;
         self.over = terminated || truncated;

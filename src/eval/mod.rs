@@ -1,13 +1,15 @@
 //! Running a policy (or the planner) for whole episodes, scoring the
 //! results, and selecting among candidate policy files ([`select`]).
 
+pub mod layer;
 pub mod sawtooth;
 pub mod select;
 pub mod sense;
 
 use crate::env::{End, Env, EpisodeSummary, MeanSummary};
 use crate::model::Action;
-use crate::policy::{Policy, Situation};
+use crate::policy::{ALL_ALLOWED, Policy, Situation, committed};
+pub use layer::{LayerConfig, SimLayer};
 
 /// Runs `episodes` episodes; episode `i` is reset with seed `seed + i`, so
 /// any one of them can be rerun alone. `on_episode` sees each episode's
@@ -17,16 +19,38 @@ pub fn run_episodes<P: Policy + ?Sized>(
     policy: &mut P,
     episodes: u32,
     seed: u64,
+    on_episode: impl FnMut(u32, &EpisodeSummary, &Env),
+) -> Vec<EpisodeSummary> {
+    run_episodes_with(env, policy, None, episodes, seed, on_episode)
+}
+
+/// [`run_episodes`] with a behaviour layer that may say no: each decision
+/// is made among the behaviours it can run now, and the model credits what
+/// it ran.
+pub fn run_episodes_with<P: Policy + ?Sized>(
+    env: &mut Env,
+    policy: &mut P,
+    mut layer: Option<&mut SimLayer>,
+    episodes: u32,
+    seed: u64,
     mut on_episode: impl FnMut(u32, &EpisodeSummary, &Env),
 ) -> Vec<EpisodeSummary> {
     let mut out = Vec::with_capacity(episodes as usize);
     for i in 0..episodes {
-        env.reset(Some(seed.wrapping_add(u64::from(i))));
+        let episode_seed = seed.wrapping_add(u64::from(i));
+        env.reset(Some(episode_seed));
+        if let Some(l) = layer.as_deref_mut() {
+            l.reset(episode_seed);
+        }
         let summary = loop {
             let observation = env.observation();
+            let allowed = layer
+                .as_deref_mut()
+                .map_or(ALL_ALLOWED, |l| l.allowed(env.steps()));
             let situation = Situation {
                 observation: &observation,
                 env: Some(env),
+                allowed,
             };
             // As on the robot without its fallback: a policy that cannot
             // decide waits.
@@ -34,9 +58,12 @@ pub fn run_episodes<P: Policy + ?Sized>(
                 .decide(situation)
                 .ok()
                 .filter(|d| d.is_finite())
-                .map_or(Action::Wait, |d| d.action);
+                .map_or(Action::Wait, |d| committed(&d, None, 0.0, &allowed));
+            let performed = layer
+                .as_deref_mut()
+                .map_or(action, |l| l.perform(action, env.steps()));
             let step = env
-                .step(action)
+                .step_as(action, performed)
                 .expect("the episode was reset and has not ended");
             if let Some(summary) = step.info.episode {
                 break summary;

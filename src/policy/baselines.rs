@@ -1,6 +1,6 @@
 //! Baseline policies: random, the homeostatic heuristic, and a constant one.
 
-use super::{Decision, Policy, PolicyError, Situation};
+use super::{ALL_ALLOWED, Allowed, Decision, Policy, PolicyError, Situation};
 use crate::model::{Action, AgendaKind, Model, Need, Observation, Process};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -108,19 +108,29 @@ impl Policy for Heuristic {
     }
 
     fn decide(&mut self, situation: Situation<'_>) -> Result<Decision, PolicyError> {
-        Ok(Decision::action(self.choose(situation.observation)))
+        Ok(Decision::action(
+            self.choose_among(situation.observation, &situation.allowed),
+        ))
     }
 }
 
 impl Heuristic {
     /// The rule itself; it never fails.
     pub fn choose(&self, obs: &Observation) -> Action {
+        self.choose_among(obs, &ALL_ALLOWED)
+    }
+
+    /// The rule with only the `allowed` actions (the behaviour layer
+    /// cannot run the others now): a need whose remedy is left out falls
+    /// to the next need, as one that needs a dark room in the light does.
+    pub fn choose_among(&self, obs: &Observation, allowed: &Allowed) -> Action {
+        let ok = |a: Action| allowed[a.index()];
         let lighted = obs[7] > 0.5;
         let user = obs[8] > 0.5;
         if user {
             match obs[9] as u8 {
-                1 => return self.serves_activity,
-                2 => return self.serves_reminder,
+                1 if ok(self.serves_activity) => return self.serves_activity,
+                2 if ok(self.serves_reminder) => return self.serves_reminder,
                 _ => {}
             }
         }
@@ -128,11 +138,12 @@ impl Heuristic {
         // Most intense first; the sort is stable, so ties keep table order.
         order.sort_by(|&a, &b| obs[b].total_cmp(&obs[a]));
         for i in order {
-            let Some(action) = self.remedy[i] else {
+            let Some(action) = self.remedy[i].filter(|&a| ok(a)) else {
                 continue;
             };
             match self.needs[action.index()] {
-                Need::User if !user => return Action::CallUser,
+                Need::User if !user && ok(Action::CallUser) => return Action::CallUser,
+                Need::User if !user => continue,
                 Need::Dark if lighted => continue,
                 _ => return action,
             }

@@ -4,9 +4,9 @@
 //! any other, held, shows what the hold costs it. A hold ends early for the
 //! reasons of [`Model::hold_ends`] (an agenda event, the behaviour done or
 //! unable to act, another need critical). A policy trained with a switching
-//! cost keeps its running behaviour unless another action is better by the
-//! cost ([`super::committed`]), or the behaviour ended for one of those
-//! reasons.
+//! cost keeps its running behaviour unless another allowed action is better
+//! by the cost ([`super::committed`]), or the behaviour ended for one of
+//! those reasons or the behaviour layer can no longer run it.
 
 use super::{Decision, Policy, PolicyError, Situation, committed};
 use crate::model::{Model, Observation};
@@ -66,9 +66,12 @@ impl<P: Policy> Policy for Held<P> {
         let before = self.last.replace(now);
         // The decision under way runs on, unless it ended for a reason of
         // its own.
-        let running = self
-            .held
-            .filter(|(d, _)| !before.is_some_and(|b| self.model.hold_ends(&b, &now, d.action)));
+        // A behaviour the layer can no longer run ended too.
+        let allowed = situation.allowed;
+        let running = self.held.filter(|(d, _)| {
+            allowed[d.action.index()]
+                && !before.is_some_and(|b| self.model.hold_ends(&b, &now, d.action))
+        });
         if let (Some((d, n)), Some(_)) = (&mut self.held, running)
             && *n < self.every
         {
@@ -77,7 +80,7 @@ impl<P: Policy> Policy for Held<P> {
         }
         let mut d = self.inner.decide(situation)?;
         let cost = self.switch_cost();
-        d.action = committed(&d, running.map(|(r, _)| r.action), cost);
+        d.action = committed(&d, running.map(|(r, _)| r.action), cost, &allowed);
         self.held = Some((d, 1));
         Ok(d)
     }

@@ -1,6 +1,7 @@
 //! Policies: what chooses the action from an observation; and the planner,
 //! which chooses from the simulator's true state.
 
+pub mod aside;
 mod baselines;
 pub mod export;
 pub mod held;
@@ -9,6 +10,7 @@ pub mod onnx;
 pub mod planner;
 pub mod re_export;
 
+pub use aside::{ALL_ALLOWED, Allowed, Aside};
 pub use baselines::{Always, Heuristic, RandomPolicy};
 pub use held::Held;
 pub use onnx::PolicyError;
@@ -30,16 +32,40 @@ pub fn greedy(values: &[f32]) -> usize {
 }
 
 /// What a policy that pays `cost` to switch does with its decision while
-/// `running` runs: the greedy action once the running one's value is
-/// raised by the cost (the switch-cost MDP's choice, decision 0033); the
-/// decision as it is with nothing running, no cost or no values.
-pub fn committed(decision: &Decision, running: Option<Action>, cost: f32) -> Action {
-    match (running, decision.values) {
-        (Some(r), Some(mut v)) if cost > 0.0 => {
-            v[r.index()] += cost;
-            Action::ALL[greedy(&v)]
+/// `running` runs, among the `allowed` actions (those the behaviour layer
+/// can run now, [`aside`]): the greedy allowed action once the running
+/// one's value is raised by the cost (the switch-cost MDP's choice,
+/// decision 0033). The decision as it is when it is allowed and nothing
+/// allowed runs, there is no cost or no values; a decision without values
+/// that is not allowed gives `wait`.
+pub fn committed(
+    decision: &Decision,
+    running: Option<Action>,
+    cost: f32,
+    allowed: &Allowed,
+) -> Action {
+    let running = running.filter(|r| allowed[r.index()] && cost > 0.0);
+    if allowed[decision.action.index()] && running.is_none() {
+        return decision.action;
+    }
+    let Some(mut v) = decision.values else {
+        return if allowed[decision.action.index()] {
+            decision.action
+        } else {
+            Action::Wait
+        };
+    };
+    if let Some(r) = running {
+        v[r.index()] += cost;
+    }
+    for a in Action::ALL {
+        if !allowed[a.index()] {
+            v[a.index()] = f32::NEG_INFINITY;
         }
-        _ => decision.action,
+    }
+    match Action::ALL[greedy(&v)] {
+        a if allowed[a.index()] => a,
+        _ => Action::Wait,
     }
 }
 
@@ -50,6 +76,10 @@ pub fn committed(decision: &Decision, running: Option<Action>, cost: f32) -> Act
 pub struct Situation<'a> {
     pub observation: &'a Observation,
     pub env: Option<&'a Env>,
+    /// The actions the behaviour layer can run now: a policy that can
+    /// reason about the others (the heuristic) chooses among these, and
+    /// every decision is made among them ([`committed`]).
+    pub allowed: Allowed,
 }
 
 impl<'a> Situation<'a> {
@@ -58,6 +88,7 @@ impl<'a> Situation<'a> {
         Situation {
             observation,
             env: None,
+            allowed: ALL_ALLOWED,
         }
     }
 }

@@ -11,6 +11,17 @@
 //! refused. Results are asked for as soon as a goal is accepted: servers
 //! answer them when the goal ends, and ros2-client's only then publish
 //! the end.
+//!
+//! A layer that dies (killed, not shut down) stays on the graph until its
+//! participant's lease runs out, 20 s on Fast DDS, and its goals' statuses
+//! simply stop. So while a goal runs the client asks the server, every
+//! tick, to cancel a goal that does not exist: every action server answers
+//! that at once (`ERROR_UNKNOWN_GOAL_ID`) and nothing is cancelled. No
+//! answer for [`LOST_AFTER`] means the layer is gone: its goals are
+//! reported cancelled, and the probes go on each tick until a server
+//! answers again, which then gets the current decision at once. A goal
+//! left unanswered while the probes are too was sent to a layer that is
+//! gone, not refused by it.
 
 use crate::msg::{ActionCommand, BehaveFeedback, BehaveGoal, BehaveResult, BehaviourReport};
 use crate::ros::dds::reliable_qos;
@@ -28,6 +39,10 @@ impl ros2_client::Message for BehaveFeedback {}
 /// Longest a goal waits for the server's answer before it counts as
 /// refused.
 pub const ANSWER_WITHIN: Duration = Duration::from_secs(2);
+
+/// Longest a running goal's server may leave a probe unanswered before it
+/// counts as gone.
+pub const LOST_AFTER: Duration = Duration::from_millis(900);
 
 /// Goals kept waiting for their end: a server that never ends replaced
 /// goals must not grow the list for the life of the node.
@@ -59,8 +74,24 @@ pub struct BehaviourClient {
     seen: bool,
     /// Goals sent and not ended, the current one last.
     goals: Vec<Goal>,
-    /// The latest command, while no server has been seen.
+    /// The latest command, while no server has been seen (or since the
+    /// server was lost).
     unsent: Option<ActionCommand>,
+    /// The first probe not yet answered, when it was sent.
+    probing_since: Option<Instant>,
+    /// The server stopped answering, at this time: probes go on each poll.
+    lost: Option<Instant>,
+}
+
+/// A change in the server's presence, seen by a poll.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Presence {
+    /// Seen on the graph for the first time.
+    Found,
+    /// Stopped answering for this long while a goal ran.
+    Lost(Duration),
+    /// Answers again, this long after it was lost.
+    Back(Duration),
 }
 
 /// The report of `cmd` with `status`.
@@ -109,6 +140,8 @@ impl BehaviourClient {
             seen: false,
             goals: Vec::new(),
             unsent: None,
+            probing_since: None,
+            lost: None,
         })
     }
 
@@ -168,29 +201,104 @@ impl BehaviourClient {
     }
 
     /// What the server said since the last poll, as reports in the order
-    /// it said it; `ready` tells when the server was first seen.
-    pub fn poll(&mut self) -> (Vec<BehaviourReport>, bool) {
+    /// it said it, and a change in its presence.
+    pub fn poll(&mut self) -> (Vec<BehaviourReport>, Option<Presence>) {
         let mut out = Vec::new();
-        let mut found = false;
-        if !self.ready {
+        let mut presence = None;
+        if !self.ready && self.lost.is_none() {
             let seen = self.server_seen();
             if seen && self.seen {
                 self.ready = true;
-                found = true;
+                presence = Some(Presence::Found);
                 if let Some(cmd) = self.unsent.take() {
                     self.command(&cmd);
                 }
             }
             self.seen = seen;
         }
+        let answered = self.cancel_answers();
+        if let Some(since) = self.lost
+            && answered
+        {
+            self.lost = None;
+            self.ready = true;
+            presence = Some(Presence::Back(since.elapsed()));
+            if let Some(cmd) = self.unsent.take() {
+                self.command(&cmd);
+            }
+        }
         self.answers(&mut out);
         // Results before statuses: an end that both tell comes with the
         // layer's message.
         self.results(&mut out);
         self.statuses(&mut out);
-        while let Ok(Some(_)) = self.client.cancel_client().receive_response() {}
         self.unanswered(&mut out);
-        (out, found)
+        if let Some(silent) = self.liveness() {
+            presence = Some(Presence::Lost(silent));
+            self.lose(&mut out);
+        }
+        (out, presence)
+    }
+
+    /// Whether the server answered a cancel request (a probe or a real
+    /// one) since the last poll.
+    fn cancel_answers(&mut self) -> bool {
+        let mut any = false;
+        loop {
+            match self.client.cancel_client().receive_response() {
+                Ok(Some(_)) => any = true,
+                Ok(None) => break,
+                Err(e) => {
+                    tracing::debug!(
+                        "behaviour action {}: unreadable cancel answer: {e:?}",
+                        self.name
+                    );
+                }
+            }
+        }
+        if any {
+            self.probing_since = None;
+        }
+        any
+    }
+
+    /// Sends this poll's probe, while a goal runs or the server is lost;
+    /// how long the server has been silent, when that makes it lost.
+    fn liveness(&mut self) -> Option<Duration> {
+        let busy = self
+            .goals
+            .iter()
+            .any(|g| g.reported == BehaviourReport::STATUS_RUNNING || g.request.is_some());
+        if !(busy || self.lost.is_some()) {
+            self.probing_since = None;
+            return None;
+        }
+        // A goal id that names no goal: the server answers, and cancels
+        // nothing.
+        if let Err(e) = self.client.cancel_goal(GoalId::new_random()) {
+            tracing::debug!("behaviour action {}: probe not sent: {e:?}", self.name);
+        }
+        let since = *self.probing_since.get_or_insert_with(Instant::now);
+        let silent = since.elapsed();
+        (self.lost.is_none() && silent > LOST_AFTER).then_some(silent)
+    }
+
+    /// The server is gone: its goals end, reported cancelled (they ran
+    /// until it went), and the current command waits for a server that
+    /// answers.
+    fn lose(&mut self, out: &mut Vec<BehaviourReport>) {
+        self.lost = Some(Instant::now());
+        self.ready = false;
+        for g in self.goals.drain(..) {
+            if g.reported == BehaviourReport::STATUS_RUNNING {
+                out.push(report(
+                    &g.cmd,
+                    BehaviourReport::STATUS_CANCELED,
+                    format!("lost: {} stopped answering", self.name),
+                ));
+            }
+            self.unsent = Some(g.cmd);
+        }
     }
 
     /// The goal service's answers: accepted (running) or refused.
@@ -292,8 +400,11 @@ impl BehaviourClient {
         }
     }
 
-    /// Goals the server never answered: refused.
+    /// Goals the server never answered while it answered probes: refused.
     fn unanswered(&mut self, out: &mut Vec<BehaviourReport>) {
+        if self.probing_since.is_some() {
+            return;
+        }
         let name = &self.name;
         self.goals.retain(|g| {
             let late = g.reported == 0 && g.sent.elapsed() > ANSWER_WITHIN;

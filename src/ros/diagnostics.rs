@@ -75,9 +75,16 @@ pub fn diagnostics(
 ) -> msg::DiagnosticArray {
     let s = &tick.state;
     let no_server = server == Some(false);
+    // Behaviours the layer keeps failing are a fault to look at; those the
+    // deployment named are known and only listed.
+    let aside = lp.inputs.feedback.aside();
+    let unavailable = aside.unavailable();
+    let failing = unavailable
+        .iter()
+        .any(|(a, _)| !aside.configured().contains(a));
     let level = if alarm.is_some() {
         msg::DiagnosticStatus::ERROR
-    } else if s.face_stale || s.light_stale || tick.fault.is_some() || no_server {
+    } else if s.face_stale || s.light_stale || tick.fault.is_some() || no_server || failing {
         msg::DiagnosticStatus::WARN
     } else {
         msg::DiagnosticStatus::OK
@@ -100,6 +107,14 @@ pub fn diagnostics(
     };
     if no_server {
         message = format!("{message}; no behaviour server: nothing is credited as run");
+    }
+    let unavailable = unavailable
+        .iter()
+        .map(|(a, why)| format!("{a} ({why})"))
+        .collect::<Vec<_>>()
+        .join("; ");
+    if !unavailable.is_empty() {
+        message = format!("{message}; unavailable: {unavailable}");
     }
     if let Some(a) = alarm {
         message = format!("{message}; {a}");
@@ -142,6 +157,7 @@ pub fn diagnostics(
                 kv("behaviour_mean_s", format!("{:.1}", b.mean_s)),
                 kv("behaviour_median_s", format!("{:.1}", b.median_s)),
                 kv("one_tick_behaviours", format!("{:.3}", b.one_tick_share)),
+                kv("behaviours_unavailable", unavailable),
                 kv("active_policy", lp.policy_id().to_string()),
                 kv("shadow_policy", lp.shadow_id().unwrap_or("").to_string()),
                 kv(

@@ -4,6 +4,7 @@
 
 use crate::config::MAX_CONFIG_BYTES;
 use crate::decision::InputConfig;
+use crate::model::Action;
 use crate::msg::Topics;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -51,6 +52,10 @@ pub struct NodeConfig {
     /// commands go to it as goals and the model credits what it reports
     /// ran. Empty: no feedback, each command is credited. Read at start.
     pub behaviour_action: String,
+    /// Behaviours this robot cannot run (a broken motor, no speaker): their
+    /// action names, comma-separated (`play_alone,talk`). They are never
+    /// commanded; decisions are made among the others.
+    pub unavailable_behaviours: String,
     pub topics: Topics,
 }
 
@@ -78,6 +83,7 @@ impl Default for NodeConfig {
             use_sim_time: false,
             autostart: true,
             behaviour_action: String::new(),
+            unavailable_behaviours: String::new(),
             topics: Topics::default(),
         }
     }
@@ -201,6 +207,9 @@ impl NodeConfig {
                 format!("must be in 0..1, got {}", self.policy_max_fallback_rate),
             );
         }
+        if let Err(problem) = parse_behaviours(&self.unavailable_behaviours) {
+            return fail("unavailable_behaviours", problem);
+        }
         if self.save_every_ticks < 1 {
             return fail("save_every_ticks", "must be at least 1".into());
         }
@@ -225,6 +234,11 @@ impl NodeConfig {
             max_future_ns: secs(self.max_future_stamp_s),
             agenda_queue_max: self.agenda_queue_max as usize,
         }
+    }
+
+    /// The behaviours named by `unavailable_behaviours` (validated).
+    pub fn unavailable(&self) -> Vec<Action> {
+        parse_behaviours(&self.unavailable_behaviours).unwrap_or_default()
     }
 
     pub fn tick_period(&self) -> Duration {
@@ -256,6 +270,24 @@ impl NodeConfig {
         );
         out
     }
+}
+
+/// Comma-separated action names; `wait` cannot be unavailable (it asks
+/// nothing of the behaviour layer).
+fn parse_behaviours(text: &str) -> Result<Vec<Action>, String> {
+    let mut out = Vec::new();
+    for name in text.split(',').map(str::trim).filter(|n| !n.is_empty()) {
+        let a: Action = name
+            .parse()
+            .map_err(|e: crate::model::UnknownAction| e.to_string())?;
+        if a == Action::Wait {
+            return Err(
+                "wait cannot be unavailable: it asks nothing of the behaviour layer".into(),
+            );
+        }
+        out.push(a);
+    }
+    Ok(out)
 }
 
 /// Every name must be a known parameter with a value of its type (an
@@ -485,6 +517,12 @@ mod tests {
         refused("tick_period_s", 1e7.into());
         refused("policy_probation_s", (-1.0).into());
         refused("policy_max_fallback_rate", 1.5.into());
+        refused("unavailable_behaviours", "play_alone,fly".into());
+        refused("unavailable_behaviours", "wait".into());
+        let broken = base
+            .with_param("unavailable_behaviours", " play_alone, talk ,".into())
+            .unwrap();
+        assert_eq!(broken.unavailable(), [Action::PlayAlone, Action::Talk]);
         assert!(base.with_param("policy_probation_s", 0.0.into()).is_ok());
         // At the default 0.5 s, every tick is fine; at 1 ms, one in 100.
         assert!(base.with_param("save_every_ticks", 1.into()).is_ok());

@@ -13,7 +13,7 @@ use mini_decision::decision::InputConfig;
 use mini_decision::model::{Model, ModelConfig};
 use mini_decision::msg::{
     self, ACTION_TYPE, BEHAVE_ACTION, BEHAVIOUR_TYPE, BehaveFeedback, BehaveGoal, BehaveResult,
-    BehaviourReport, cdr,
+    BehaviourReport, DIAGNOSTICS_TYPE, cdr,
 };
 use mini_decision::policy::onnx::OnnxPolicy;
 use mini_decision::ros::dds::reliable_qos;
@@ -22,7 +22,9 @@ use ros2_client::action::{
     ActionServer, ActionServerQosPolicies, GetResultResponse, GoalId, GoalInfo, GoalStatusEnum,
     SendGoalResponse,
 };
-use ros2_client::action_msgs::{GoalStatus, GoalStatusArray};
+use ros2_client::action_msgs::{
+    CancelGoalResponse, CancelGoalResponseEnum, GoalStatus, GoalStatusArray,
+};
 use ros2_client::qos::Durability;
 use ros2_client::{ActionTypeName, Node, RmwRequestId, ServiceMapping};
 use std::time::{Duration, Instant};
@@ -62,10 +64,11 @@ struct Goal {
 
 /// The script: refuses the first action it is asked for, accepts the
 /// others (a new goal preempts the running one, which ends cancelled) and
-/// succeeds each after [`RUNS_FOR`].
+/// succeeds each after `runs_for`.
 struct Layer {
     refused: Option<u8>,
     goals: Vec<Goal>,
+    runs_for: Duration,
 }
 
 impl Layer {
@@ -105,10 +108,18 @@ impl Layer {
                 g.result_asked = Some(req);
             }
         }
-        // Cancels come with each new goal, which preempts anyway.
-        while let Ok(Some(_)) = s.receive_cancel_request() {}
+        // Cancels come with each new goal, which preempts anyway; each is
+        // answered, as every action server does (the node's probes name a
+        // goal that does not exist, and only the answer counts).
+        while let Ok(Some((req, _))) = s.receive_cancel_request() {
+            let answer = CancelGoalResponse {
+                return_code: CancelGoalResponseEnum::UnknownGoal,
+                goals_canceling: Vec::new(),
+            };
+            s.send_cancel_response(req, answer).unwrap();
+        }
         for g in &mut self.goals {
-            if g.status == GoalStatusEnum::Executing && g.since.elapsed() >= RUNS_FOR {
+            if g.status == GoalStatusEnum::Executing && g.since.elapsed() >= self.runs_for {
                 g.status = GoalStatusEnum::Succeeded;
                 changed = true;
             }
@@ -164,6 +175,7 @@ fn a_scripted_behaviour_layer_refuses_and_finishes_late_and_the_node_credits_wha
         let mut layer = Layer {
             refused: None,
             goals: Vec::new(),
+            runs_for: RUNS_FOR,
         };
         let started = Instant::now();
         while started.elapsed() < Duration::from_secs(6) {
@@ -254,5 +266,118 @@ fn a_scripted_behaviour_layer_refuses_and_finishes_late_and_the_node_credits_wha
     .unwrap();
     assert!(live.len() > 30, "{} ticks", live.len());
     assert_eq!(replayed, live);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// A layer that stops answering while a behaviour runs (hung, or killed
+/// while its participant's lease still runs) is noticed within 2 s: the
+/// goal is reported lost, `/diagnostics` says that no server is there and
+/// that nothing runs, and a layer that answers again gets the current
+/// decision within 2 s, without waiting for the decision to change.
+#[test]
+fn a_layer_that_stops_answering_is_lost_and_the_next_one_gets_the_decision_at_once() {
+    const SILENT: Duration = Duration::from_secs(4);
+    let dir = temp_dir("layer-dies");
+    let mut cfg = config(&dir);
+    cfg.behaviour_action = "mini/behaviour".into();
+    cfg.diagnostics_period_s = 0.5;
+    let opts = options(cfg, domains::LAYER_STOPS, None);
+    type Seen = (
+        Vec<(Duration, BehaviourReport)>,
+        Vec<(Duration, msg::DiagnosticArray)>,
+    );
+    let seen = std::sync::Arc::new(std::sync::Mutex::new(Seen::default()));
+    let first_goal_after_back = std::sync::Arc::new(std::sync::Mutex::new(None));
+    let (out, first) = (seen.clone(), first_goal_after_back.clone());
+    beside_node(opts, |mut t| async move {
+        let s = server(&mut t);
+        let reports = reader::<BehaviourReport>(&mut t, "/mini/decision/behaviour", BEHAVIOUR_TYPE);
+        let diags = reader::<msg::DiagnosticArray>(&mut t, "/diagnostics", DIAGNOSTICS_TYPE);
+        // Behaviours that never end by themselves: a goal runs when the
+        // layer falls silent.
+        let fresh = || Layer {
+            refused: Some(u8::MAX),
+            goals: Vec::new(),
+            runs_for: Duration::from_secs(600),
+        };
+        let mut layer = fresh();
+        let started = Instant::now();
+        let back = Duration::from_secs(3) + SILENT;
+        while started.elapsed() < back + Duration::from_secs(3) {
+            let now = started.elapsed();
+            if now < Duration::from_secs(3) {
+                layer.step(&s);
+            } else if now >= back {
+                if first.lock().unwrap().is_none() && !layer.goals.is_empty() {
+                    *first.lock().unwrap() = Some(now - back);
+                }
+                layer.step(&s);
+            } else if !layer.goals.is_empty() {
+                layer = fresh(); // the next layer knows nothing of the last
+            }
+            let mut o = out.lock().unwrap();
+            while let Ok(Some((r, _))) = reports.take() {
+                o.0.push((now, r));
+            }
+            while let Ok(Some((d, _))) = diags.take() {
+                o.1.push((now, d));
+            }
+            drop(o);
+            sleep(Duration::from_millis(10)).await;
+        }
+    });
+    let (reports, diags) = std::mem::take(&mut *seen.lock().unwrap());
+    let silent = Duration::from_secs(3);
+    let running_at_silence = reports
+        .iter()
+        .filter(|(t, _)| *t < silent)
+        .next_back()
+        .map(|(_, r)| r.clone());
+    assert_eq!(
+        running_at_silence.as_ref().map(|r| r.status),
+        Some(BehaviourReport::STATUS_RUNNING),
+        "{reports:#?}"
+    );
+    let lost = reports
+        .iter()
+        .find(|(t, r)| *t >= silent && r.status == BehaviourReport::STATUS_CANCELED)
+        .unwrap_or_else(|| panic!("no lost report: {reports:#?}"));
+    assert!(lost.1.message.starts_with("lost"), "{:?}", lost.1);
+    assert!(
+        lost.0 <= silent + Duration::from_secs(2),
+        "lost {:?} after the layer fell silent",
+        lost.0 - silent
+    );
+    let value = |d: &msg::DiagnosticArray, key: &str| {
+        d.status[0]
+            .values
+            .iter()
+            .find(|kv| kv.key == key)
+            .map(|kv| kv.value.clone())
+            .unwrap_or_default()
+    };
+    let gap: Vec<_> = diags
+        .iter()
+        .filter(|(t, _)| *t >= silent + Duration::from_secs(2) && *t < silent + SILENT)
+        .collect();
+    assert!(gap.len() >= 2, "{} diagnostics in the gap", gap.len());
+    for (_, d) in &gap {
+        assert_eq!(value(d, "behaviour_feedback"), "no server");
+        assert_eq!(value(d, "behaviour_reported_running"), "");
+    }
+    let first = first_goal_after_back
+        .lock()
+        .unwrap()
+        .expect("no goal for the next layer");
+    assert!(
+        first <= Duration::from_secs(2),
+        "the next layer waited {first:?}"
+    );
+    assert!(
+        reports
+            .iter()
+            .any(|(t, r)| *t >= silent + SILENT && r.status == BehaviourReport::STATUS_RUNNING),
+        "{reports:#?}"
+    );
     std::fs::remove_dir_all(dir).ok();
 }

@@ -31,6 +31,7 @@ domains! {
     SOAK = 178,
     STALLED_DISK = 179,
     BEHAVIOUR_LAYER = 180,
+    LAYER_STOPS = 181,
 }
 
 #[test]

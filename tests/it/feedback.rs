@@ -252,3 +252,231 @@ fn what_the_reports_left_standing_travels_in_a_recordings_start_state() {
     let plain = looped(&[Action::Talk], 1, false).snapshot("h");
     assert!(!serde_json::to_string(&plain).unwrap().contains("feedback"));
 }
+
+/// Values that change over time: until `switch_at`, `before`; after it,
+/// `after` with two close actions swapping their order every tick. It pays
+/// `cost` to switch (decision 0033).
+struct Costly {
+    before: Vec<Action>,
+    after: [(Action, f32); 3],
+    switch_at: u32,
+    calls: u32,
+    cost: f32,
+}
+
+impl Policy for Costly {
+    fn name(&self) -> &str {
+        "costly"
+    }
+    fn decide(&mut self, _: Situation<'_>) -> Result<Decision, PolicyError> {
+        self.calls += 1;
+        let mut v = [0.0f32; Action::COUNT];
+        if self.calls <= self.switch_at {
+            for (k, a) in self.before.iter().enumerate() {
+                v[a.index()] = 10.0 - k as f32;
+            }
+        } else {
+            let wobble = if self.calls % 2 == 0 { 0.3 } else { -0.3 };
+            let [(a, x), (b, y), (c, z)] = self.after;
+            v[a.index()] = x;
+            v[b.index()] = y + wobble;
+            v[c.index()] = z - wobble;
+        }
+        Ok(Decision {
+            action: Action::ALL[greedy(&v)],
+            values: Some(v),
+        })
+    }
+    fn switch_cost(&self) -> f32 {
+        self.cost
+    }
+}
+
+/// The policy's first choice is put aside (unavailable), and the next two
+/// (actions no absent user or light ends) are within its switching cost of
+/// each other and swap their order every
+/// tick: the running one is kept, where choosing the best of the others on
+/// raw values changed the behaviour every tick.
+#[test]
+fn commitment_holds_among_the_allowed_actions_when_the_first_choice_is_put_aside() {
+    let policy = Costly {
+        before: vec![Action::Wait],
+        after: [
+            (Action::PlayAlone, 12.0),
+            (Action::Meditate, 9.0),
+            (Action::Wait, 9.0),
+        ],
+        switch_at: 4,
+        calls: 0,
+        cost: 1.5,
+    };
+    let mut l = DecisionLoop::new(
+        Model::new(ModelConfig::default()),
+        Box::new(policy),
+        InputConfig::default(),
+        None,
+    );
+    l.inputs.feedback.set_unavailable(&[Action::PlayAlone]);
+    let mut commands = Vec::new();
+    for k in 0..40 {
+        if let Some(c) = l.tick(k * TICK).command {
+            commands.push(c.action_name);
+        }
+    }
+    assert_eq!(commands, ["wait"], "{commands:?}");
+    assert_eq!(l.counters.refused_substituted, 36);
+    // Without the cost, the same values flip between the two every tick.
+    let policy = Costly {
+        before: vec![Action::Wait],
+        after: [
+            (Action::PlayAlone, 12.0),
+            (Action::Meditate, 9.0),
+            (Action::Wait, 9.0),
+        ],
+        switch_at: 4,
+        calls: 0,
+        cost: 0.0,
+    };
+    let mut free = DecisionLoop::new(
+        Model::new(ModelConfig::default()),
+        Box::new(policy),
+        InputConfig::default(),
+        None,
+    );
+    free.inputs.feedback.set_unavailable(&[Action::PlayAlone]);
+    let flips = (0..40)
+        .filter(|k| free.tick(k * TICK).command.is_some())
+        .count();
+    assert!(flips > 30, "{flips} commands");
+}
+
+/// A layer that refuses a behaviour for good: asked again after 10 s,
+/// then 20 s, 40 s, 80 s, ... never before its time, and reported
+/// unavailable once, with the layer's reason.
+#[test]
+fn a_behaviour_refused_for_good_is_asked_ever_more_rarely_and_reported_once() {
+    use mini_decision::decision::feedback::Availability;
+    use mini_decision::policy::aside::aside_for;
+    let mut l = looped(&[Action::PlayAlone, Action::Meditate], 1, true);
+    let mut asked = Vec::new();
+    let mut refused_at: Vec<i64> = Vec::new();
+    let mut lost = Vec::new();
+    let mut t = 0;
+    while t <= 400 * S {
+        let out = l.tick(t);
+        if let Some(cmd) = &out.command
+            && cmd.action_name == "play_alone"
+        {
+            asked.push(t);
+            let mut r = report(cmd, BehaviourReport::STATUS_REFUSED);
+            if let Input::Behaviour(b) = &mut r {
+                b.message = "motor fault".into();
+            }
+            l.inputs.receive(t + 1, &r).unwrap();
+            refused_at.push(t + 1);
+        }
+        lost.extend(l.inputs.feedback.take_changes());
+        t += TICK;
+    }
+    assert_eq!(asked.len(), 6, "{asked:?}");
+    for k in 1..asked.len() {
+        let waited = asked[k] - refused_at[k - 1];
+        let due = aside_for(k as u32);
+        assert!(
+            waited >= due && waited <= due + TICK,
+            "ask {k}: {waited} ns after the refusal, due {due}"
+        );
+    }
+    assert_eq!(lost.len(), 1, "{lost:?}");
+    let Availability::Lost(u) = &lost[0] else {
+        panic!("{lost:?}")
+    };
+    assert_eq!(
+        (u.action, u.failures, u.reason.as_str()),
+        (Action::PlayAlone, 3, "motor fault")
+    );
+    assert_eq!(
+        l.inputs.feedback.aside().unavailable(),
+        [(Action::PlayAlone, "6 failures in a row: motor fault".into())]
+    );
+}
+
+/// A behaviour that runs to its end again is back: its failures are
+/// forgotten, and saying so comes once.
+#[test]
+fn a_success_ends_the_put_aside_and_is_said_once() {
+    use mini_decision::decision::feedback::Availability;
+    let mut l = looped(&[Action::PlayAlone, Action::Meditate], 1, true);
+    let mut t = 0;
+    let mut refusals = 0;
+    let mut changes = Vec::new();
+    while t <= 200 * S {
+        if let Some(cmd) = l.tick(t).command
+            && cmd.action_name == "play_alone"
+        {
+            let status = if refusals < 3 {
+                refusals += 1;
+                BehaviourReport::STATUS_REFUSED
+            } else {
+                BehaviourReport::STATUS_FINISHED
+            };
+            l.inputs.receive(t + 1, &report(&cmd, status)).unwrap();
+        }
+        changes.extend(l.inputs.feedback.take_changes());
+        t += TICK;
+    }
+    assert!(
+        matches!(
+            changes[..],
+            [Availability::Lost(_), Availability::Back(Action::PlayAlone)]
+        ),
+        "{changes:?}"
+    );
+    assert!(l.inputs.feedback.aside().unavailable().is_empty());
+}
+
+/// Behaviours the deployment names are never commanded, and a change of
+/// the set applies from the next tick.
+#[test]
+fn configured_unavailable_behaviours_are_never_commanded() {
+    let mut l = looped(&[Action::PlayAlone, Action::Meditate], 1, false);
+    l.inputs.feedback.set_unavailable(&[Action::PlayAlone]);
+    let names: Vec<String> = (0..10)
+        .filter_map(|k| l.tick(k * TICK).command.map(|c| c.action_name))
+        .collect();
+    assert_eq!(names, ["meditate"]);
+    l.inputs.feedback.set_unavailable(&[]);
+    assert_eq!(
+        l.tick(10 * TICK).command.map(|c| c.action_name).as_deref(),
+        Some("play_alone")
+    );
+}
+
+/// A shadow of the same committed policy decides among the same allowed
+/// actions: it agrees on every tick.
+#[test]
+fn a_shadow_commits_among_the_same_allowed_actions() {
+    let costly = || Costly {
+        before: vec![Action::Talk],
+        after: [
+            (Action::PlayAlone, 12.0),
+            (Action::Meditate, 9.0),
+            (Action::Talk, 9.0),
+        ],
+        switch_at: 4,
+        calls: 0,
+        cost: 1.5,
+    };
+    let mut l = DecisionLoop::new(
+        Model::new(ModelConfig::default()),
+        Box::new(costly()),
+        InputConfig::default(),
+        None,
+    );
+    l.set_shadow(Some(Box::new(costly())));
+    l.inputs.feedback.set_unavailable(&[Action::PlayAlone]);
+    for k in 0..40 {
+        l.tick(k * TICK);
+    }
+    assert_eq!(l.shadow_agreement(), Some(1.0));
+}

@@ -11,6 +11,7 @@ mod scratch;
 
 mod bag;
 mod behaviour_layer;
+mod broken_layer;
 mod cartpole;
 mod cli;
 mod commitment;

@@ -37,8 +37,8 @@ mod running;
 mod transitions;
 
 use io::{Outputs, distro_warnings, input_stream, subscribe_clock, subscribe_inputs};
-use policies::load_policies;
-use running::{Health, Persist, PolicyWatch, Ros, Running, Schedule};
+use policies::{PolicyWatch, load_policies};
+use running::{Health, Persist, Ros, Running, Schedule};
 
 pub const NODE_NAME: &str = "mini_decision";
 
@@ -147,6 +147,7 @@ pub async fn run(
     lp.set_shadow(shadow.map(|s| Box::new(s) as Box<dyn Policy>));
     lp.set_tick_period(Duration::from_secs_f64(cfg.tick_period_s));
     lp.set_feedback(feedback);
+    lp.inputs.feedback.set_unavailable(&cfg.unavailable());
     let state_path = cfg.state_path();
     restore(&mut lp, &state_path, &model_hash, &say);
     say(

@@ -1,17 +1,16 @@
 //! Policies in the running node: loading them at start and at configure
-//! (a refused file leaves the embedded policy), a live swap or config
-//! change applied between ticks, and the probation of a swapped policy.
+//! (a refused file leaves the embedded policy), what the node knows of them,
+//! and the probation of a policy swapped in live.
 
-use super::running::Running;
+use crate::decision::DecisionLoop;
 use crate::policy::Policy;
 use crate::policy::onnx::OnnxPolicy;
-use crate::ros::param_services::{Change, load_policy};
+use crate::ros::param_services::load_policy;
 use crate::ros::params::NodeConfig;
-use crate::ros::ticker::Ticker;
 use anyhow::Result;
 use ros2_client::log::LogLevel;
-use std::sync::atomic::Ordering;
-use std::time::Duration;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 
 /// The policies a configuration names, loaded and validated.
 pub(super) struct Loaded {
@@ -79,66 +78,66 @@ impl Probation {
     const MIN_TICKS: u64 = 20;
 }
 
-impl Running<'_> {
-    /// A change from the parameter services, between ticks.
-    pub(super) fn apply(&mut self, change: Change) {
-        let (lp, schedule, say) = (&mut self.lp, &mut self.schedule, self.ros.say);
-        match change {
-            Change::Policy {
-                policy,
-                previous_path,
-            } => {
-                let (new_id, old) = (policy.id().to_string(), lp.set_policy(policy));
-                say(
-                    LogLevel::Info,
-                    &format!("policy swapped: {} -> {new_id}", old.name()),
-                );
-                self.policy.alarm = None;
-                let cfg = self.policy.shared.lock().expect("config lock").clone();
-                let ticks = (cfg.policy_probation_s / cfg.tick_period_s).ceil() as u64;
-                self.policy.probation = (ticks > 0).then(|| Probation {
-                    previous: old,
-                    previous_path,
-                    ticks_left: ticks,
-                    ticks: 0,
-                    fallbacks: 0,
-                    max_rate: cfg.policy_max_fallback_rate,
-                });
-                crate::ros::memory::release_freed();
-            }
-            Change::Shadow(p) => {
-                let id = p
-                    .as_ref()
-                    .map_or("none".to_string(), |p| p.id().to_string());
-                lp.set_shadow(p.map(|p| p as Box<dyn Policy>));
-                say(LogLevel::Info, &format!("shadow policy: {id}"));
-                crate::ros::memory::release_freed();
-            }
-            Change::Config => {
-                let cfg = self.policy.shared.lock().expect("config lock").clone();
-                lp.inputs.set_config(cfg.inputs());
-                lp.set_deadline(Some(cfg.deadline()));
-                schedule.diag_every = Duration::from_secs_f64(cfg.diagnostics_period_s);
-                schedule.save_every = cfg.save_every_ticks as u64;
-                if let Some(sim) = schedule.sim_time.as_mut() {
-                    if cfg.tick_period() != sim.period() {
-                        sim.set_period(cfg.tick_period());
-                    }
-                } else if cfg.tick_period() != schedule.ticker.period() {
-                    // The next tick one new period from now: not at once,
-                    // which would run two ticks back to back when the change
-                    // is applied at the start of a tick.
-                    let next = tokio::time::Instant::now() + cfg.tick_period();
-                    schedule.ticker = Ticker::starting(next, cfg.tick_period());
-                }
-            }
+/// The policies' standing: loaded at start, swapped, on probation, refused.
+pub(super) struct PolicyWatch {
+    /// The policy was loaded (and validated) at start: the first configure
+    /// uses it rather than loading it again.
+    pub(super) loaded_at_start: bool,
+    /// Set while the loop puts `policy_path` back after a rollback.
+    pub(super) restoring: Arc<AtomicBool>,
+    /// A policy problem that /diagnostics reports as an error until a valid
+    /// policy is swapped in.
+    pub(super) alarm: Option<String>,
+    /// The policy swapped in last, while on probation.
+    pub(super) probation: Option<Probation>,
+    /// The parameters as the parameter services hold them.
+    pub(super) shared: Arc<Mutex<NodeConfig>>,
+}
+
+impl PolicyWatch {
+    /// Just after the start's policies were loaded; `alarm`: why the
+    /// configured one was refused, if it was.
+    pub(super) fn started(
+        restoring: Arc<AtomicBool>,
+        alarm: Option<String>,
+        shared: Arc<Mutex<NodeConfig>>,
+    ) -> Self {
+        PolicyWatch {
+            loaded_at_start: true,
+            restoring,
+            alarm,
+            probation: None,
+            shared,
         }
     }
 
+    /// A policy swapped in live: `old` is kept, and put back if the new
+    /// one falls back too often in its first `policy_probation_s`.
+    pub(super) fn swapped(&mut self, old: Box<dyn Policy>, previous_path: String) {
+        self.alarm = None;
+        let cfg = self.shared.lock().expect("config lock").clone();
+        let ticks = (cfg.policy_probation_s / cfg.tick_period_s).ceil() as u64;
+        self.probation = (ticks > 0).then(|| Probation {
+            previous: old,
+            previous_path,
+            ticks_left: ticks,
+            ticks: 0,
+            fallbacks: 0,
+            max_rate: cfg.policy_max_fallback_rate,
+        });
+    }
+
     /// Counts a tick of the policy on probation; puts the previous policy
-    /// back when too many of its ticks fell back.
-    pub(super) fn judge_probation(&mut self, fallback: bool) {
-        let Some(p) = self.policy.probation.as_mut() else {
+    /// back in `lp` (and in the `policy_path` parameter of `node`) when too
+    /// many of its ticks fell back.
+    pub(super) fn judge(
+        &mut self,
+        fallback: bool,
+        lp: &mut DecisionLoop,
+        node: &ros2_client::Node,
+        say: &dyn Fn(LogLevel, &str),
+    ) {
+        let Some(p) = self.probation.as_mut() else {
             return;
         };
         p.ticks += 1;
@@ -148,18 +147,18 @@ impl Running<'_> {
             p.ticks >= Probation::MIN_TICKS && p.fallbacks as f64 > p.max_rate * p.ticks as f64;
         if !faulting {
             if p.ticks_left == 0 {
-                self.policy.probation = None; // passed: the previous policy goes
+                self.probation = None; // passed: the previous policy goes
                 crate::ros::memory::release_freed();
             }
             return;
         }
-        let p = self.policy.probation.take().expect("on probation");
-        let faulty = self.lp.set_policy(p.previous);
+        let p = self.probation.take().expect("on probation");
+        let faulty = lp.set_policy(p.previous);
         let why = format!(
             "policy {} rolled back to {} ({}): {} of its first {} ticks fell back to the \
              heuristic, more than policy_max_fallback_rate {}",
             faulty.name(),
-            self.lp.policy_id(),
+            lp.policy_id(),
             if p.previous_path.is_empty() {
                 "the embedded policy"
             } else {
@@ -170,17 +169,17 @@ impl Running<'_> {
             p.max_rate
         );
         // The parameter names the policy that decides again.
-        self.policy.restoring.store(true, Ordering::SeqCst);
-        let put_back = self.ros.node.set_parameter(
+        self.restoring.store(true, Ordering::SeqCst);
+        let put_back = node.set_parameter(
             "policy_path",
             ros2_client::ParameterValue::String(p.previous_path.clone()),
         );
-        self.policy.restoring.store(false, Ordering::SeqCst);
+        self.restoring.store(false, Ordering::SeqCst);
         if let Err(e) = put_back {
             tracing::warn!("policy_path not put back to {}: {e}", p.previous_path);
         }
-        (self.ros.say)(LogLevel::Error, &why);
-        self.policy.alarm = Some(why);
+        say(LogLevel::Error, &why);
+        self.alarm = Some(why);
         drop(faulty);
         crate::ros::memory::release_freed();
     }

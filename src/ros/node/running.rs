@@ -3,12 +3,14 @@
 
 use super::RunSummary;
 use super::io::{Outputs, publish};
-use super::policies::Probation;
+use super::policies::PolicyWatch;
 use crate::bag::recorder::Recorder;
 use crate::clock::wall_ns;
+use crate::decision::feedback::Availability;
 use crate::decision::{DecisionLoop, Input, TickOutput};
 use crate::msg::{self, Topics};
-use crate::ros::behaviour::BehaviourClient;
+use crate::policy::Policy;
+use crate::ros::behaviour::{BehaviourClient, Presence};
 use crate::ros::diagnostics::{Gaps, Latencies, diagnostics};
 use crate::ros::lifecycle::{self, Lifecycle};
 use crate::ros::param_services::Change;
@@ -17,8 +19,6 @@ use crate::ros::state_file::Saver;
 use crate::ros::ticker::{SimTick, SimTicker, Ticker};
 use ros2_client::Publisher;
 use ros2_client::log::LogLevel;
-use std::sync::atomic::AtomicBool;
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
 
@@ -76,46 +76,12 @@ impl Schedule {
     }
 }
 
-/// The policies' standing: loaded at start, swapped, on probation, refused.
-pub(super) struct PolicyWatch {
-    /// The policy was loaded (and validated) at start: the first configure
-    /// uses it rather than loading it again.
-    pub(super) loaded_at_start: bool,
-    /// Set while the loop puts `policy_path` back after a rollback.
-    pub(super) restoring: Arc<AtomicBool>,
-    /// A policy problem that /diagnostics reports as an error until a valid
-    /// policy is swapped in.
-    pub(super) alarm: Option<String>,
-    /// The policy swapped in last, while on probation.
-    pub(super) probation: Option<Probation>,
-    /// The parameters as the parameter services hold them.
-    pub(super) shared: Arc<Mutex<NodeConfig>>,
-}
-
 /// What outlives the process: the saved state and the recording.
 pub(super) struct Persist {
     /// Periodic saves, written beside the loop.
     pub(super) saver: Saver,
     pub(super) model_hash: String,
     pub(super) recorder: Option<Recorder>,
-}
-
-impl PolicyWatch {
-    /// Just after the start's policies were loaded; `alarm`: why the
-    /// configured one was refused, if it was.
-    pub(super) fn started(
-        restoring: Arc<AtomicBool>,
-        alarm: Option<String>,
-        shared: Arc<Mutex<NodeConfig>>,
-    ) -> Self {
-        PolicyWatch {
-            loaded_at_start: true,
-            restoring,
-            alarm,
-            probation: None,
-            shared,
-        }
-    }
 }
 
 /// What `/diagnostics` and the run's summary report.
@@ -179,7 +145,12 @@ impl Running<'_> {
         let started = Instant::now();
         let tick = self.lp.tick(tick_ns);
         self.health.latencies.record(started.elapsed());
-        self.judge_probation(tick.state.fallback);
+        self.policy.judge(
+            tick.state.fallback,
+            &mut self.lp,
+            self.ros.node,
+            self.ros.say,
+        );
         publish(&self.ros.out, &tick, &mut self.health.summary);
         if let (Some(b), Some(cmd)) = (self.ros.behaviour.as_mut(), &tick.command) {
             b.command(cmd);
@@ -204,20 +175,36 @@ impl Running<'_> {
         let Some(b) = self.ros.behaviour.as_mut() else {
             return;
         };
-        let (reports, found) = b.poll();
-        if found {
-            let text = format!("behaviour action {}: server found", b.name);
-            (self.ros.say)(LogLevel::Info, &text);
+        let (reports, presence) = b.poll();
+        let say = self.ros.say;
+        match presence {
+            Some(Presence::Found) => {
+                say(
+                    LogLevel::Info,
+                    &format!("behaviour action {}: server found", b.name),
+                );
+            }
+            Some(Presence::Lost(silent)) => say(
+                LogLevel::Warn,
+                &format!(
+                    "behaviour action {}: the server stopped answering ({:.1} s while a goal ran): \
+                     no behaviour runs; the current decision goes to the next server that answers",
+                    b.name,
+                    silent.as_secs_f64()
+                ),
+            ),
+            Some(Presence::Back(after)) => say(
+                LogLevel::Info,
+                &format!(
+                    "behaviour action {}: a server answers again after {:.1} s; the current decision is sent to it",
+                    b.name,
+                    after.as_secs_f64()
+                ),
+            ),
+            None => {}
         }
         for mut r in reports {
             r.header = msg::Header::at(now, "");
-            if r.status == msg::BehaviourReport::STATUS_REFUSED {
-                let text = format!(
-                    "behaviour {} (tick {}) refused: {}",
-                    r.action_name, r.tick, r.message
-                );
-                (self.ros.say)(LogLevel::Warn, &text);
-            }
             if let Some(p) = &self.ros.out.behaviour
                 && let Err(e) = p.publish(r.clone())
             {
@@ -228,8 +215,52 @@ impl Running<'_> {
             {
                 tracing::error!("recording: {e}");
             }
+            let failed = matches!(
+                r.status,
+                msg::BehaviourReport::STATUS_REFUSED | msg::BehaviourReport::STATUS_ABORTED
+            );
+            let action = crate::decision::action_of_code(r.action);
+            let what = (r.action_name.clone(), r.tick, r.status, r.message.clone());
             if let Err(why) = self.lp.inputs.receive(now, &Input::Behaviour(r)) {
                 tracing::debug!("behaviour report dropped: {why:?}");
+            } else if failed {
+                // Said at info: each failure puts the behaviour aside for
+                // longer; one that keeps failing is said once, below.
+                let (name, tick, status, message) = what;
+                let aside = action
+                    .and_then(|a| self.lp.inputs.feedback.aside().until(a))
+                    .map_or(String::new(), |until| {
+                        format!("; not asked again for {:.0} s", (until - now) as f64 / 1e9)
+                    });
+                let verb = if status == msg::BehaviourReport::STATUS_REFUSED {
+                    "refused"
+                } else {
+                    "aborted"
+                };
+                say(
+                    LogLevel::Info,
+                    &format!("behaviour {name} (tick {tick}) {verb}: {message}{aside}"),
+                );
+            }
+        }
+        for change in self.lp.inputs.feedback.take_changes() {
+            match change {
+                Availability::Lost(u) => say(
+                    LogLevel::Warn,
+                    &format!(
+                        "behaviour {} is unavailable: {} failures in a row ({}); asked again in {:.0} s, \
+                         then ever more rarely (up to every {:.0} s) until it runs",
+                        u.action,
+                        u.failures,
+                        u.reason,
+                        u.aside_ns as f64 / 1e9,
+                        crate::policy::aside::LONGEST_NS as f64 / 1e9
+                    ),
+                ),
+                Availability::Back(a) => say(
+                    LogLevel::Info,
+                    &format!("behaviour {a} is available again: it ran"),
+                ),
             }
         }
     }
@@ -397,4 +428,75 @@ fn status_line(s: &msg::DecisionState) {
         s.policy_faults,
         s.inputs_rejected
     );
+}
+
+impl Running<'_> {
+    /// A change from the parameter services, between ticks.
+    pub(super) fn apply(&mut self, change: Change) {
+        let (lp, say) = (&mut self.lp, self.ros.say);
+        match change {
+            Change::Policy {
+                policy,
+                previous_path,
+            } => {
+                let (new_id, old) = (policy.id().to_string(), lp.set_policy(policy));
+                say(
+                    LogLevel::Info,
+                    &format!("policy swapped: {} -> {new_id}", old.name()),
+                );
+                self.policy.swapped(old, previous_path);
+                crate::ros::memory::release_freed();
+            }
+            Change::Shadow(p) => {
+                let id = p
+                    .as_ref()
+                    .map_or("none".to_string(), |p| p.id().to_string());
+                lp.set_shadow(p.map(|p| p as Box<dyn Policy>));
+                say(LogLevel::Info, &format!("shadow policy: {id}"));
+                crate::ros::memory::release_freed();
+            }
+            Change::Config => {
+                let cfg = self.policy.shared.lock().expect("config lock").clone();
+                lp.inputs.set_config(cfg.inputs());
+                self.unavailable_changed(&cfg.unavailable());
+                let (lp, schedule) = (&mut self.lp, &mut self.schedule);
+                lp.set_deadline(Some(cfg.deadline()));
+                schedule.diag_every = Duration::from_secs_f64(cfg.diagnostics_period_s);
+                schedule.save_every = cfg.save_every_ticks as u64;
+                if let Some(sim) = schedule.sim_time.as_mut() {
+                    if cfg.tick_period() != sim.period() {
+                        sim.set_period(cfg.tick_period());
+                    }
+                } else if cfg.tick_period() != schedule.ticker.period() {
+                    // The next tick one new period from now: not at once,
+                    // which would run two ticks back to back when the change
+                    // is applied at the start of a tick.
+                    let next = tokio::time::Instant::now() + cfg.tick_period();
+                    schedule.ticker = Ticker::starting(next, cfg.tick_period());
+                }
+            }
+        }
+    }
+
+    /// `unavailable_behaviours` as set now: when it changed, said, and the
+    /// recording starts a new file from the loop's state with it, so that
+    /// each file still replays to the live decisions.
+    fn unavailable_changed(&mut self, set: &[crate::model::Action]) {
+        let before = self.lp.inputs.feedback.aside().configured().to_vec();
+        self.lp.inputs.feedback.set_unavailable(set);
+        let now = self.lp.inputs.feedback.aside().configured().to_vec();
+        if now == before {
+            return;
+        }
+        let names: Vec<&str> = now.iter().map(|a| a.name()).collect();
+        (self.ros.say)(
+            LogLevel::Info,
+            &format!("unavailable behaviours: [{}]", names.join(", ")),
+        );
+        if let Some(rec) = self.persist.recorder.as_mut()
+            && let Err(e) = rec.restart_from(self.lp.snapshot(&self.persist.model_hash))
+        {
+            (self.ros.say)(LogLevel::Error, &format!("recording: {e}"));
+        }
+    }
 }
