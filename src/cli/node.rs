@@ -55,18 +55,15 @@ pub fn run(args: &NodeArgs, ros_args: &[String]) -> Result<()> {
     // over 1500 bytes (IP fragments them; a node with services sends such
     // discovery data) and on each one shorter than an RTPS header (Cyclone
     // DDS sends one as a participant closes: every `ros2` command);
-    // ros2-client's copy of each /rosout line (logged here already); the CDR
-    // decoder's warning when a peer's discovery data is tried in the other
-    // distribution's layout (`distro.rs` reads both); ros2-client's check of
-    // ROS_DISTRO, which warns when it is unset (the node checks it itself,
-    // `distro::env_mismatch`).
+    // ros2-client's copy of each /rosout line (logged here already);
+    // ros2-client's check of ROS_DISTRO, which warns when it is unset (the
+    // node checks it itself, `distro::env_mismatch`).
     let level = ros.log_level.clone().unwrap_or_else(|| "info".into());
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
         tracing_subscriber::EnvFilter::new(format!(
             "{level},rustdds=warn,rustdds::network::udp_sender=error,\
              rustdds::rtps::message_receiver=error,ros2_client=warn,ros2_client::rosout=off,\
-             ros2_client::distributions=off,\
-             cdr_encoding=error"
+             ros2_client::distributions=off"
         ))
     });
     // Colour only on a terminal: journald and log files get plain text.

@@ -7,7 +7,10 @@
 //!
 //! Each entry is read in both layouts: a peer of this build's distribution
 //! shows its nodes in this build's layout; one whose nodes show only in the
-//! other layout speaks the other distribution.
+//! other layout speaks the other distribution. The names are read as the
+//! bytes they are on the wire ([`WireString`]): a layout that does not fit
+//! gives names that are not names, never a decoding warning per sample
+//! (decision 0035).
 
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -28,11 +31,35 @@ pub struct Gid16 {
     pub data: [u8; 16],
 }
 
+/// A CDR string as its bytes, the closing NUL included. On the wire a
+/// string is a `sequence<uint8>` of the same length, so a misread layout
+/// decodes into bytes that fail [`WireString::text`] instead of into the
+/// decoder's warning that a string lacks its NUL.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct WireString(pub Vec<u8>);
+
+impl WireString {
+    /// The text, when the bytes are a string: UTF-8 closed by one NUL.
+    pub fn text(&self) -> Option<&str> {
+        let (last, text) = self.0.split_last()?;
+        (*last == 0).then(|| std::str::from_utf8(text).ok())?
+    }
+}
+
+impl From<&str> for WireString {
+    fn from(s: &str) -> Self {
+        let mut b = s.as_bytes().to_vec();
+        b.push(0);
+        WireString(b)
+    }
+}
+
 /// `rmw_dds_common/msg/NodeEntitiesInfo`, over either Gid.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct NodeEntities<G> {
-    pub node_namespace: String,
-    pub node_name: String,
+    pub node_namespace: WireString,
+    pub node_name: WireString,
     pub reader_gid_seq: Vec<G>,
     pub writer_gid_seq: Vec<G>,
 }
@@ -107,8 +134,9 @@ pub fn node_names<G>(e: &ParticipantEntities<G>) -> Vec<String> {
     let ns_ok = |ns: &str| ns == "/" || (ns.starts_with('/') && ns[1..].split('/').all(name_ok));
     e.node_entities_info_seq
         .iter()
-        .filter(|n| name_ok(&n.node_name) && ns_ok(&n.node_namespace))
-        .map(|n| format!("{}/{}", n.node_namespace.trim_end_matches('/'), n.node_name))
+        .filter_map(|n| Some((n.node_namespace.text()?, n.node_name.text()?)))
+        .filter(|(ns, name)| name_ok(name) && ns_ok(ns))
+        .map(|(ns, name)| format!("{}/{name}", ns.trim_end_matches('/')))
         .collect()
 }
 
@@ -179,7 +207,7 @@ mod tests {
                 .iter()
                 .map(|n| NodeEntities {
                     node_namespace: "/".into(),
-                    node_name: (*n).into(),
+                    node_name: WireString::from(*n),
                     reader_gid_seq: vec![gid.clone(); 3],
                     writer_gid_seq: vec![gid.clone(); 5],
                 })
@@ -233,5 +261,25 @@ mod tests {
         // A participant without nodes says nothing either way.
         let empty = cdr::encode(&entry(Gid16 { data: [0; 16] }, &[]));
         assert_eq!(read_both(&mut watch, [3; 12], &empty), None);
+    }
+
+    /// Names on the wire are strings: a name read as bytes is the text the
+    /// string encoding holds, and bytes that are no string give no text.
+    #[test]
+    fn a_wire_string_is_a_cdr_string() {
+        #[derive(Serialize)]
+        struct Named {
+            name: String,
+        }
+        let as_string = cdr::encode(&Named {
+            name: "face_detector".into(),
+        });
+        let as_bytes = cdr::encode(&WireString::from("face_detector"));
+        assert_eq!(as_string, as_bytes);
+        let back: WireString = cdr::decode(&as_string).unwrap();
+        assert_eq!(back.text(), Some("face_detector"));
+        assert_eq!(WireString(b"abc".to_vec()).text(), None, "no NUL");
+        assert_eq!(WireString(vec![0xff, 0]).text(), None, "not UTF-8");
+        assert_eq!(WireString(Vec::new()).text(), None);
     }
 }
