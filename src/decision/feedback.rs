@@ -107,6 +107,8 @@ impl Feedback {
                 } else {
                     self.counts.aborted += 1;
                 }
+                // Aborted while it ran: it works, for a while.
+                let ran = r.status == BehaviourReport::STATUS_ABORTED && this(&self.running);
                 if this(&self.running) {
                     self.running = None;
                 }
@@ -116,7 +118,11 @@ impl Feedback {
                 } else {
                     r.message.as_str()
                 };
-                if let Some(u) = self.aside.failed(a, now_ns, why) {
+                if ran {
+                    if self.aside.cut_short(a, now_ns, why) {
+                        self.changes.push(Availability::Back(a));
+                    }
+                } else if let Some(u) = self.aside.failed(a, now_ns, why) {
                     self.changes.push(Availability::Lost(u));
                 }
                 self.ended = true;

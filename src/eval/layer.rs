@@ -113,7 +113,8 @@ impl SimLayer {
             && let Some(t) = self.cfg.abort_after_s[a.index()]
             && f64::from(step - from) * self.step_ns as f64 / 1e9 >= t
         {
-            self.aside.failed(a, now, &format!("aborted after {t} s"));
+            self.aside
+                .cut_short(a, now, &format!("aborted after {t} s"));
             self.counts.aborted += 1;
             self.running = None;
         }

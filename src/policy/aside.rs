@@ -1,8 +1,10 @@
 //! Behaviours the behaviour layer cannot run: put aside, so that decisions
-//! are made among the others. A refused or aborted behaviour is left out
-//! for [`FIRST_NS`], and for twice as long each time it fails again, up to
-//! [`LONGEST_NS`], until it runs to its end; after [`UNAVAILABLE_AFTER`]
-//! failures in a row it counts as unavailable, and is reported once. A
+//! are made among the others. A refused behaviour (or one aborted before it
+//! ran) is left out for [`FIRST_NS`], and for twice as long each time it
+//! fails again, up to [`LONGEST_NS`], until it runs; after
+//! [`UNAVAILABLE_AFTER`] failures in a row it counts as unavailable, and is
+//! reported once. One that ran and was then aborted works, for a while: it
+//! is left out for [`FIRST_NS`] each time, no longer. A
 //! deployment can name behaviours unavailable from the start (a motor
 //! known broken): those are never asked for.
 //!
@@ -15,6 +17,9 @@ use serde::{Deserialize, Serialize};
 
 /// How long a behaviour is left out after its first failure.
 pub const FIRST_NS: i64 = 10_000_000_000;
+
+/// How long a behaviour that ran and was then aborted is left out.
+pub const CUT_SHORT_NS: i64 = 5_000_000_000;
 
 /// The longest it is left out: five minutes and twenty seconds, six
 /// doublings of [`FIRST_NS`].
@@ -97,6 +102,22 @@ impl Aside {
             reason: f.reason.clone(),
             aside_ns,
         })
+    }
+
+    /// `a` ran, then the layer aborted it at `now_ns`: it works, for a
+    /// while. Its failures are forgotten, and it is left out for
+    /// [`FIRST_NS`] only, so that it is asked for again, never every tick
+    /// and never doubling towards unavailable. Whether it had been reported
+    /// unavailable (and is now back).
+    pub fn cut_short(&mut self, a: Action, now_ns: i64, reason: &str) -> bool {
+        let was = self.succeeded(a);
+        self.failed.push(Failures {
+            action: a,
+            count: 0,
+            until_ns: now_ns.saturating_add(CUT_SHORT_NS),
+            reason: reason.to_string(),
+        });
+        was
     }
 
     /// `a` ran to its end: its failures are forgotten. Whether it had been
@@ -225,6 +246,32 @@ mod tests {
         assert!(!b.is_aside(a, 71 * S) && !b.is_unavailable(a));
         assert!(b.failed(a, 200 * S, "motor fault").is_none());
         assert!(!b.is_aside(a, 210 * S));
+    }
+
+    /// A behaviour aborted after it ran works, for a while: left out for
+    /// the same short time after each abort, never doubling, never
+    /// unavailable; an abort also forgets the refusals before it.
+    #[test]
+    fn a_behaviour_cut_short_is_left_out_briefly_each_time() {
+        let mut b = Aside::default();
+        let a = Action::PlayWithUser;
+        b.failed(a, 0, "busy");
+        b.failed(a, 10 * S, "busy");
+        let mut t = 30 * S;
+        for _ in 0..10 {
+            assert!(!b.cut_short(a, t, "motor stalled"));
+            assert!(b.is_aside(a, t + CUT_SHORT_NS - 1));
+            assert!(!b.is_aside(a, t + CUT_SHORT_NS));
+            t += 6 * S;
+        }
+        assert!(!b.is_unavailable(a) && b.unavailable().is_empty());
+        // One unavailable before is back with it.
+        for k in 0..3 {
+            b.failed(a, t + k * S, "busy");
+        }
+        assert!(b.is_unavailable(a));
+        assert!(b.cut_short(a, t + 400 * S, "motor stalled"));
+        assert!(!b.is_unavailable(a));
     }
 
     #[test]

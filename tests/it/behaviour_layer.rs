@@ -315,14 +315,15 @@ fn a_layer_that_stops_answering_is_lost_and_the_next_one_gets_the_decision_at_on
             } else if !layer.goals.is_empty() {
                 layer = fresh(); // the next layer knows nothing of the last
             }
-            let mut o = out.lock().unwrap();
-            while let Ok(Some((r, _))) = reports.take() {
-                o.0.push((now, r));
+            {
+                let mut o = out.lock().unwrap();
+                while let Ok(Some((r, _))) = reports.take() {
+                    o.0.push((now, r));
+                }
+                while let Ok(Some((d, _))) = diags.take() {
+                    o.1.push((now, d));
+                }
             }
-            while let Ok(Some((d, _))) = diags.take() {
-                o.1.push((now, d));
-            }
-            drop(o);
             sleep(Duration::from_millis(10)).await;
         }
     });
@@ -330,8 +331,7 @@ fn a_layer_that_stops_answering_is_lost_and_the_next_one_gets_the_decision_at_on
     let silent = Duration::from_secs(3);
     let running_at_silence = reports
         .iter()
-        .filter(|(t, _)| *t < silent)
-        .next_back()
+        .rfind(|(t, _)| *t < silent)
         .map(|(_, r)| r.clone());
     assert_eq!(
         running_at_silence.as_ref().map(|r| r.status),

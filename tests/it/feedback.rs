@@ -480,3 +480,50 @@ fn a_shadow_commits_among_the_same_allowed_actions() {
     }
     assert_eq!(l.shadow_agreement(), Some(1.0));
 }
+
+/// A behaviour that runs and is then aborted works, for a while: asked for
+/// again 5 s after each abort (never sooner, never doubling), and never
+/// reported unavailable. Aborted before it ran, it counts as refused.
+#[test]
+fn a_behaviour_aborted_after_it_ran_is_asked_again_after_a_short_while() {
+    use mini_decision::policy::aside::CUT_SHORT_NS;
+    let mut l = looped(&[Action::PlayAlone, Action::Meditate], 1, true);
+    let (mut asked, mut aborted_at) = (Vec::new(), Vec::new());
+    let mut t = 0;
+    while t <= 120 * S {
+        if let Some(cmd) = l.tick(t).command
+            && cmd.action_name == "play_alone"
+        {
+            asked.push(t);
+            l.inputs
+                .receive(t + 1, &report(&cmd, BehaviourReport::STATUS_RUNNING))
+                .unwrap();
+            // It runs one tick, then the layer gives up.
+            let after = l.tick(t + TICK);
+            assert!(after.command.is_none(), "{:?}", after.command);
+            l.inputs
+                .receive(t + TICK + 1, &report(&cmd, BehaviourReport::STATUS_ABORTED))
+                .unwrap();
+            aborted_at.push(t + TICK + 1);
+            t += TICK;
+        }
+        assert!(l.inputs.feedback.take_changes().is_empty());
+        t += TICK;
+    }
+    assert!(asked.len() >= 20, "{asked:?}");
+    for k in 1..asked.len() {
+        let waited = asked[k] - aborted_at[k - 1];
+        assert!(
+            waited >= CUT_SHORT_NS && waited <= CUT_SHORT_NS + TICK,
+            "ask {k}: {waited} ns after the abort"
+        );
+    }
+    assert!(l.inputs.feedback.aside().unavailable().is_empty());
+    // Aborted with no report that it ran: a refusal, left out for 10 s.
+    let mut l = looped(&[Action::PlayAlone, Action::Meditate], 1, true);
+    let cmd = l.tick(0).command.unwrap();
+    l.inputs
+        .receive(1, &report(&cmd, BehaviourReport::STATUS_ABORTED))
+        .unwrap();
+    assert!(l.inputs.feedback.refused(Action::PlayAlone, 9 * S));
+}
