@@ -3,7 +3,8 @@
 The rclpy checks run wherever rclpy does: rclpy publishers of the sensor and
 agenda messages, subscribers of the node's outputs, the graph as rclpy sees
 it, QoS, the parameter and lifecycle services called from rclpy clients, a
-late joiner of the latched command, simulated time. Where the ros2 CLI is
+late joiner of the latched command, five peers that come and go, simulated
+time, behaviour layers that refuse, abort and die. Where the ros2 CLI is
 installed (a full installation, tests/ros2/run.sh) the CLI checks run too:
 topic, node, param, lifecycle and service commands, ros2 run, ros2 launch,
 ros2 bag play --clock of a recorded session, and a build for another
@@ -18,201 +19,25 @@ passed.
 """
 
 import argparse
-import hashlib
 import os
 import shutil
-import signal
 import subprocess
 import sys
-import threading
 import time
 
 import rclpy
 import yaml
-from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition
-from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from lifecycle_msgs.srv import GetAvailableTransitions
 from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
-from mini_decision_msgs.msg import ActionCommand, AgendaEvent, DecisionState, Touch
-from rcl_interfaces.msg import Log
-from rclpy.executors import SingleThreadedExecutor
+from mini_decision_msgs.msg import ActionCommand, AgendaEvent, Touch
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Illuminance
-from vision_msgs.msg import Detection2D, Detection2DArray, ObjectHypothesisWithPose
 
-RMW = os.environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-NODE = "/mini_decision"
-CLI = shutil.which("ros2") is not None
-results = []
-# Each fresh service client's first call, (service, seconds): a peer that
-# waits seconds for its first answer sees a stalled robot.
-first_calls = []
-
-
-def check(name, ok, detail=""):
-    results.append(bool(ok))
-    line = ("PASS " if ok else "FAIL ") + name
-    if detail and not ok:
-        line += ": " + detail.strip().replace("\n", " | ")[:600]
-    print(line, flush=True)
-    return ok
-
-
-def ros2(*args, timeout=30):
-    """A ros2 CLI command: (return code, stdout and stderr)."""
-    try:
-        p = subprocess.run(["ros2", *args], capture_output=True, text=True, timeout=timeout)
-        return p.returncode, p.stdout + p.stderr
-    except subprocess.TimeoutExpired as e:
-        return 124, "timed out after %ss: %s" % (timeout, (e.stdout or b"")[-300:])
-
-
-def eventually(args, want, seconds=30):
-    """Runs a ros2 command until `want(output)` holds: (ok, last output)."""
-    deadline = time.time() + seconds
-    out = ""
-    while time.time() < deadline:
-        rc, out = ros2(*args)
-        if rc == 0 and want(out):
-            return True, out
-        time.sleep(1)
-    return False, out
-
-
-def policy_id(path):
-    return hashlib.sha256(open(path, "rb").read()).hexdigest()[:12]
-
-
-class Peer:
-    """The rclpy side: publishes Mini's sensors and agenda, records what the
-    node publishes. Spun in a thread of its own."""
-
-    def __init__(self):
-        self.node = rclpy.create_node("suite_peer")
-        n = self.node
-        sensor = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
-        events = QoSProfile(depth=32, reliability=ReliabilityPolicy.RELIABLE)
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.faces = n.create_publisher(Detection2DArray, "/mini/faces", sensor)
-        self.light = n.create_publisher(Illuminance, "/mini/light", sensor)
-        self.touch = n.create_publisher(Touch, "/mini/touch", events)
-        self.agenda = n.create_publisher(AgendaEvent, "/mini/agenda", events)
-        self.clock = n.create_publisher(Clock, "/clock", sensor)
-        self.lock = threading.Lock()
-        self.states, self.commands, self.logs, self.diagnostics = [], [], [], []
-        keep = lambda store: (lambda m: self._keep(store, m))
-        n.create_subscription(DecisionState, "/mini/decision/state", keep(self.states), 50)
-        n.create_subscription(ActionCommand, "/mini/decision/action", keep(self.commands), latched)
-        n.create_subscription(Log, "/rosout", keep(self.logs), 1000)
-        n.create_subscription(DiagnosticArray, "/diagnostics", keep(self.diagnostics), 10)
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(n)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
-
-    def _keep(self, store, m):
-        with self.lock:
-            store.append(m)
-
-    def wait(self, store, pred, seconds=20, since=0):
-        """The first message of `store` (from index `since`) for which `pred`
-        holds, or None."""
-        deadline = time.time() + seconds
-        while time.time() < deadline:
-            with self.lock:
-                hit = next((m for m in store[since:] if pred(m)), None)
-            if hit is not None:
-                return hit
-            time.sleep(0.05)
-        return None
-
-    def count(self, store):
-        with self.lock:
-            return len(store)
-
-    def publish_sensors(self, face_score=0.95, lux=400.0):
-        now = self.node.get_clock().now().to_msg()
-        faces = Detection2DArray()
-        faces.header.stamp, faces.header.frame_id = now, "camera"
-        if face_score is not None:
-            d = Detection2D()
-            d.header = faces.header
-            h = ObjectHypothesisWithPose()
-            h.hypothesis.class_id, h.hypothesis.score = "face", face_score
-            d.results.append(h)
-            faces.detections.append(d)
-        self.faces.publish(faces)
-        light = Illuminance()
-        light.header.stamp, light.header.frame_id = now, "light"
-        light.illuminance = lux
-        self.light.publish(light)
-
-
-def start(args, log, extra=()):
-    """The node in a session of its own: `--bin` when given, else `ros2 run
-    mini_decision mini_decision_node`."""
-    node = [args.bin, "node"] if args.bin else ["ros2", "run", "mini_decision",
-                                                "mini_decision_node"]
-    cmd = [*node, "--ros-args",
-           "-p", "models_dir:=%s" % args.models_copy,
-           "-p", "state_file:=%s" % os.path.join(args.work, "state-%s.json" % RMW), *extra]
-    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-
-
-def call(peer, srv_type, name, request, seconds=10):
-    """One request from a fresh client, as a new peer makes it: the response
-    (None when none came) and how long it took after the service was seen."""
-    client = peer.node.create_client(srv_type, name)
-    try:
-        if not client.wait_for_service(timeout_sec=seconds):
-            return None
-        t0 = time.time()
-        future = client.call_async(request)
-        while not future.done() and time.time() < t0 + seconds:
-            time.sleep(0.005)
-        first_calls.append((name, time.time() - t0))
-        return future.result() if future.done() else None
-    finally:
-        peer.node.destroy_client(client)
-
-
-def node_seen(peer, name, seconds=20):
-    """Whether rclpy's graph shows the node `name` ("/ns/node")."""
-    deadline = time.time() + seconds
-    while time.time() < deadline:
-        if name in ["%s/%s" % (ns.rstrip("/"), n)
-                    for n, ns in peer.node.get_node_names_and_namespaces()]:
-            return True
-        time.sleep(0.2)
-    return False
-
-
-def string_param(name, value):
-    return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_STRING,
-                                                     string_value=value))
-
-
-def change_state(peer, transition_id, label):
-    req = ChangeState.Request(transition=Transition(id=transition_id, label=label))
-    return call(peer, ChangeState, NODE + "/change_state", req)
-
-
-def current_state(peer):
-    r = call(peer, GetState, NODE + "/get_state", GetState.Request())
-    return r.current_state.label if r else None
-
-
-def stop(proc, sig=signal.SIGINT, seconds=10):
-    if proc.poll() is None:
-        os.killpg(proc.pid, sig)
-    try:
-        return proc.wait(seconds)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        return proc.wait()
+from suite_common import (CLI, NODE, RMW, Peer, call, change_state, check,
+                          current_state, eventually, first_calls, node_seen, policy_id,
+                          results, ros2, start, stop, string_param)
+from suite_behaviour import behaviour_layer, broken_layer
 
 
 def rclpy_graph(peer):
@@ -368,6 +193,53 @@ def late_joiner(peer):
           "got ticks %r, current %r" % ([c.tick for c in got], current and current.tick))
 
 
+# A peer that comes and goes: its own rclpy participant, which reads the
+# node's state and publishes light for a few seconds, then leaves.
+PASSER_BY = r"""
+import sys, time, rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from mini_decision_msgs.msg import DecisionState
+from sensor_msgs.msg import Illuminance
+rclpy.init()
+n = rclpy.create_node("passer_by_%s" % sys.argv[1])
+got = []
+n.create_subscription(DecisionState, "/mini/decision/state", got.append, 10)
+light = n.create_publisher(Illuminance, "/mini/light",
+                           QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
+end = time.time() + 4
+while time.time() < end:
+    rclpy.spin_once(n, timeout_sec=0.1)
+    m = Illuminance()
+    m.header.stamp = n.get_clock().now().to_msg()
+    m.illuminance = 300.0
+    light.publish(m)
+print(len(got), flush=True)
+n.destroy_node()
+rclpy.shutdown()
+"""
+
+
+def peers_come_and_go():
+    """Five rclpy participants join one after another, each hears the node
+    and leaves: healthy peers, whose coming and going the node's log must not
+    remark on (quiet_log reads it)."""
+    procs = []
+    for k in range(5):
+        procs.append(subprocess.Popen([sys.executable, "-c", PASSER_BY, str(k)],
+                                      stdout=subprocess.PIPE, text=True))
+        time.sleep(1.5)
+    heard = []
+    for p in procs:
+        try:
+            out = p.communicate(timeout=30)[0].strip()
+        except subprocess.TimeoutExpired:
+            p.kill()
+            out = ""
+        heard.append(int(out) if out.isdigit() else 0)
+    check("five rclpy peers join one after another, hear the node and leave",
+          all(h > 0 for h in heard), "states heard by each: %r" % heard)
+
+
 def rclpy_shutdown(proc, peer):
     since = peer.count(peer.commands)
     r = change_state(peer, Transition.TRANSITION_ACTIVE_SHUTDOWN, "shutdown")
@@ -503,72 +375,6 @@ def simulated_time(args, peer, log):
     stop(proc)
 
 
-def behaviour_layer(args, peer, log):
-    """An rclpy behaviour layer serving mini_decision_msgs/action/Behave to a
-    node started with behaviour_action: it refuses the first action it is
-    asked for, runs each other one 0.6 s (ended early when the node cancels
-    it) and succeeds it. The node reports each outcome on
-    /mini/decision/behaviour and does not ask for the refused action again."""
-    from mini_decision_msgs.action import Behave
-    from mini_decision_msgs.msg import BehaviourReport
-    from rclpy.action import ActionServer, CancelResponse, GoalResponse
-    from rclpy.callback_groups import ReentrantCallbackGroup
-    from rclpy.executors import MultiThreadedExecutor
-
-    layer = rclpy.create_node("behaviour_layer")
-    refused, reports = [], []
-
-    def on_goal(goal):
-        if not refused:
-            refused.append(goal.action)
-        return GoalResponse.REJECT if goal.action == refused[0] else GoalResponse.ACCEPT
-
-    def execute(handle):
-        t0 = time.time()
-        while time.time() - t0 < 0.6:
-            if handle.is_cancel_requested:
-                handle.canceled()
-                return Behave.Result(message="canceled")
-            time.sleep(0.02)
-        handle.succeed()
-        return Behave.Result(message="done with %d" % handle.request.action)
-
-    server = ActionServer(layer, Behave, "/mini/behaviour", execute, goal_callback=on_goal,
-                          cancel_callback=lambda _: CancelResponse.ACCEPT,
-                          callback_group=ReentrantCallbackGroup())
-    layer.create_subscription(BehaviourReport, "/mini/decision/behaviour", reports.append, 100)
-    executor = MultiThreadedExecutor(num_threads=4)
-    executor.add_node(layer)
-    spin = threading.Thread(target=executor.spin, daemon=True)
-    spin.start()
-    since = peer.count(peer.commands)
-    proc = start(args, log, ["-r", "__node:=mini_behaved", "-p", "tick_period_s:=0.2",
-                             "-p", "behaviour_action:=mini/behaviour"])
-    node_seen(peer, "/mini_behaved")
-    time.sleep(8)
-    stop(proc)
-    executor.shutdown()
-    server.destroy()
-    layer.destroy_node()
-    with peer.lock:
-        commands = list(peer.commands[since:])
-    of = lambda status: [r for r in reports if r.status == status]
-    refusals = of(BehaviourReport.STATUS_REFUSED)
-    check("behaviour action: the refused goal is reported refused, once",
-          refused and len(refusals) == 1 and refusals[0].action == refused[0],
-          "refused %r, reports %r" % (refused, [(r.tick, r.action, r.status) for r in reports]))
-    again = [c.tick for c in commands if refusals and c.tick > refusals[0].tick
-             and c.action == refusals[0].action]
-    check("behaviour action: the refused action is not commanded again", not again,
-          "commanded again at ticks %r" % again)
-    check("behaviour action: accepted goals are reported running",
-          len(of(BehaviourReport.STATUS_RUNNING)) >= 2, repr(reports[:6]))
-    done = of(BehaviourReport.STATUS_FINISHED)
-    check("behaviour action: a goal the layer succeeded is reported finished, with its message",
-          any(r.message.startswith("done with") for r in done),
-          repr([(r.tick, r.status, r.message) for r in reports[:12]]))
-
-
 def bag_play(args, peer, log):
     """`ros2 bag play --clock` of a session this repository recorded (MCAP
     in rosbag2's layout) drives a node on simulated time through the bag's
@@ -647,7 +453,8 @@ def quiet_log(log_path):
     lines = open(log_path).read().split("stopped after")[0].splitlines()
     noisy = [line for line in lines
              if (" WARN " in line or " ERROR " in line) and "missing.onnx" not in line]
-    check("the node's log has no warnings while it runs", lines and not noisy,
+    check("the node's log has no warnings while healthy peers join, talk and leave",
+          lines and not noisy,
           "\n".join(noisy[:3]))
 
 
@@ -672,6 +479,7 @@ def main():
             rclpy_parameters(args, peer)
             rclpy_lifecycle(peer)
             late_joiner(peer)
+            peers_come_and_go()
             if CLI:
                 graph_and_topics(peer)
                 parameters(args, peer)
@@ -686,6 +494,7 @@ def main():
         try:
             simulated_time(args, peer, log)
             behaviour_layer(args, peer, log)
+            broken_layer(args, peer, log)
             if CLI:
                 bag_play(args, peer, log)
                 launch(log)

@@ -2,26 +2,28 @@
 
 use super::*;
 
-/// Ticks that fall behind are skipped and counted, never bunched: on a
-/// paused clock, when the loop is held up 3.5 periods after the tick at
-/// 0.5 s, the slot at 1.0 s runs once, late, the slots at 1.5 and 2.0 s are
-/// skipped (and counted), and the next tick waits for 2.5 s.
+/// Ticks that fall behind are skipped and counted, never bunched: when the
+/// loop is held up 3.5 periods after a tick, the missed slot runs once,
+/// late, the two slots after it are skipped (and counted), and the next
+/// tick waits for its own slot. On the wall clock, with periods long enough
+/// (0.3 s) that a busy machine's scheduling does not move a tick into
+/// another slot; no paused clock, whose tokio feature would rebuild the
+/// crate for the tests.
 #[test]
 fn late_ticks_are_skipped_not_bunched() {
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_time()
-        .start_paused(true)
         .build()
         .unwrap();
     rt.block_on(async {
         // The node's own schedule (node::run ticks with it).
-        let period = Duration::from_millis(500);
+        let period = Duration::from_millis(300);
         let start = tokio::time::Instant::now();
         let mut ticker = Ticker::new(period);
         assert_eq!(ticker.tick().await, 0);
         assert_eq!(ticker.tick().await, 0);
         // The work of a tick takes 3.5 periods.
-        tokio::time::advance(period * 7 / 2).await;
+        std::thread::sleep(period * 7 / 2);
         assert_eq!(ticker.tick().await, 0, "the missed slot runs once, late");
         let ran_late_at = tokio::time::Instant::now();
         assert_eq!(ticker.tick().await, 2, "the slots passed are counted");
@@ -29,7 +31,8 @@ fn late_ticks_are_skipped_not_bunched() {
             tokio::time::Instant::now() - ran_late_at >= period / 4,
             "no burst: the next tick waited for its slot"
         );
-        assert_eq!(tokio::time::Instant::now() - start, period * 5);
+        let at = tokio::time::Instant::now() - start;
+        assert!(at >= period * 5 && at < period * 11 / 2, "{at:?}");
         assert_eq!(ticker.tick().await, 0);
     });
 }
