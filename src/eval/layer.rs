@@ -2,9 +2,10 @@
 //! or with a chance) and behaviours it aborts after a time, as a robot with
 //! a broken motor or a flaky speaker does. `sim` runs a policy against one
 //! to show what it costs Mini; the decisions keep the same book of
-//! put-aside behaviours as the node ([`crate::policy::aside`]): a refused or
-//! aborted behaviour is left out for 10 s, doubling each time it fails
-//! again, and the running behaviour is kept among the allowed ones.
+//! put-aside behaviours as the node ([`crate::policy::aside`]): a refused
+//! behaviour is left out for 10 s, doubling each time it fails again, one
+//! aborted after it ran for 5 s, and the running behaviour is kept among
+//! the allowed ones.
 //!
 //! Timing follows the node: a goal refused at a tick is known at the next
 //! one (Mini idles for that step); an abort `t` seconds into a goal is

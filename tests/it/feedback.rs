@@ -514,7 +514,7 @@ fn a_behaviour_aborted_after_it_ran_is_asked_again_after_a_short_while() {
     for k in 1..asked.len() {
         let waited = asked[k] - aborted_at[k - 1];
         assert!(
-            waited >= CUT_SHORT_NS && waited <= CUT_SHORT_NS + TICK,
+            (CUT_SHORT_NS..=CUT_SHORT_NS + TICK).contains(&waited),
             "ask {k}: {waited} ns after the abort"
         );
     }
