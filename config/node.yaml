@@ -21,6 +21,9 @@ mini_decision:
     # Configure and activate at start, for systems without a lifecycle
     # manager; false: wait unconfigured for `ros2 lifecycle set` (read at start).
     autostart: true
+    # false: other programs cannot change this node (set_parameters and
+    # change_state are refused, with the reason); read at start.
+    remote_control: true
     # Slower inference falls back to the heuristic for that tick (live).
     inference_deadline_ms: 5.0
     # A face counts when a detection's best score reaches this (live).

@@ -18,7 +18,12 @@ const READ_ONLY: &[&str] = &[
     "state_file",
     "autostart",
     "behaviour_action",
+    "remote_control",
 ];
+
+/// Why a request to change the node is refused with `remote_control` off.
+pub const CLOSED: &str =
+    "remote control is closed on this robot (remote_control: false): restart the node to change it";
 
 /// A parameter that takes effect at start only: a live set is refused.
 pub fn is_read_only(name: &str) -> bool {
@@ -109,6 +114,9 @@ pub fn declare(
     options
         .parameter_validator(Box::new(move |name, value| {
             let started = is_running.load(Ordering::SeqCst);
+            if started && !validate_cfg.lock().expect("config lock").remote_control {
+                return Err(CLOSED.to_string());
+            }
             if started && is_read_only(name) {
                 return Err(format!(
                     "{name} is read at start only; restart the node to change it"

@@ -56,6 +56,11 @@ pub struct NodeConfig {
     /// action names, comma-separated (`play_alone,talk`). They are never
     /// commanded; decisions are made among the others.
     pub unavailable_behaviours: String,
+    /// Whether other programs may change the node: with false, its
+    /// parameters are read-only to `set_parameters` and its lifecycle to
+    /// `change_state` (each request refused, with the reason). Read at
+    /// start, so that nothing outside can open it again.
+    pub remote_control: bool,
     pub topics: Topics,
 }
 
@@ -83,6 +88,7 @@ impl Default for NodeConfig {
             use_sim_time: false,
             autostart: true,
             behaviour_action: String::new(),
+            remote_control: true,
             unavailable_behaviours: String::new(),
             topics: Topics::default(),
         }

@@ -32,6 +32,7 @@ domains! {
     STALLED_DISK = 179,
     BEHAVIOUR_LAYER = 180,
     LAYER_STOPS = 181,
+    REMOTE_CLOSED = 182,
 }
 
 #[test]

@@ -26,7 +26,21 @@ impl Running<'_> {
         use lifecycle::*;
         match req {
             LifecycleRequest::ChangeState(id, transition) => {
-                let success = match self.change_state(&transition) {
+                let open = self
+                    .policy
+                    .shared
+                    .lock()
+                    .expect("config lock")
+                    .remote_control;
+                let asked = if open {
+                    self.change_state(&transition)
+                } else {
+                    Err(format!(
+                        "change_state refused: {}",
+                        crate::ros::param_services::CLOSED
+                    ))
+                };
+                let success = match asked {
                     Ok(()) => true,
                     Err(why) => {
                         (self.ros.say)(LogLevel::Warn, &why);

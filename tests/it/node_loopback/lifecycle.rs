@@ -150,3 +150,48 @@ fn the_lifecycle_configures_activates_deactivates_and_shuts_down() {
     assert!(summary.ticks >= 2, "{summary:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// With `remote_control: false` nothing outside changes the node: a
+/// lifecycle transition and a parameter set are refused, with the reason,
+/// and the node goes on deciding; reading it still works.
+#[test]
+fn with_remote_control_closed_others_can_read_the_node_but_not_change_it() {
+    use mini_decision::ros::lifecycle::*;
+    let dir = temp_dir("remote-closed");
+    let mut cfg = config(&dir);
+    cfg.remote_control = false;
+    beside_node(
+        options(cfg, domains::REMOTE_CLOSED, None),
+        |mut t| async move {
+            let change = lifecycle_client::<ChangeStateRequest, ChangeStateResponse>(
+                &mut t,
+                "change_state",
+                "ChangeState",
+            );
+            let get = lifecycle_client::<Empty, GetStateResponse>(&mut t, "get_state", "GetState");
+            let setter = param_client(&mut t, "/mini_decision", "set_parameters", "SetParameters");
+            let states = reader::<msg::DecisionState>(&mut t, "/mini/decision/state", STATE_TYPE);
+            let spinner = t.spinner().unwrap();
+            tokio::spawn(spinner.spin());
+            let mut states = std::pin::pin!(states.async_stream());
+            next_state_after(&mut states, 0).await;
+            let asked = ChangeStateRequest {
+                transition: Transition {
+                    id: 0,
+                    label: "deactivate".into(),
+                },
+            };
+            assert!(!call(&t, &change, asked).await.success);
+            let state = call(&t, &get, Empty::default()).await.current_state.label;
+            assert_eq!(state, "active");
+            let (ok, reason) =
+                set_value(&t, &setter, "face_timeout_s", ParameterValue::Double(2.0)).await;
+            assert!(!ok);
+            assert!(reason.contains("remote control is closed"), "{reason}");
+            // Still deciding.
+            let a = next_state_after(&mut states, 0).await;
+            let b = next_state_after(&mut states, 0).await;
+            assert!(b.tick > a.tick, "{} then {}", a.tick, b.tick);
+        },
+    );
+}
