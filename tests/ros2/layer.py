@@ -26,8 +26,16 @@ NAMES = ["sleep", "wait", "play_with_user", "play_alone", "talk", "meditate",
          "request_affect", "call_user", "planned_activity", "tell_reminder"]
 
 
+SAY = threading.Lock()
+
+
 def say(event, **fields):
-    print(json.dumps({"t": time.time(), "event": event, **fields}), flush=True)
+    # One write per line, under a lock: the executor's threads say things
+    # at once, and print() writes the text and the newline apart.
+    line = json.dumps({"t": time.time(), "event": event, **fields}) + "\n"
+    with SAY:
+        sys.stdout.write(line)
+        sys.stdout.flush()
 
 
 def main():

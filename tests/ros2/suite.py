@@ -28,7 +28,8 @@ import time
 import rclpy
 import yaml
 from lifecycle_msgs.msg import Transition
-from lifecycle_msgs.srv import GetAvailableTransitions
+from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
 from mini_decision_msgs.msg import ActionCommand, AgendaEvent, Touch
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -358,6 +359,29 @@ def lifecycle(peer):
     check("ros2 service call get_state", rc == 0 and "label='active'" in out, out)
 
 
+def remote_closed(args, peer, log):
+    """A node started with remote_control:=false: rclpy can read it, but
+    its change_state and set_parameters are refused, the latter with the
+    reason, and it stays active."""
+    proc = start(args, log, ["-p", "remote_control:=false", "-r", "__node:=mini_closed"])
+    node = "/mini_closed"
+    node_seen(peer, node)
+    req = ChangeState.Request(transition=Transition(id=Transition.TRANSITION_DEACTIVATE,
+                                                    label="deactivate"))
+    r = call(peer, ChangeState, node + "/change_state", req)
+    state = call(peer, GetState, node + "/get_state", GetState.Request())
+    check("remote_control false: change_state is refused and the node stays active",
+          r is not None and not r.success and state is not None
+          and state.current_state.label == "active", "%r, %r" % (r, state))
+    p = Parameter(name="face_timeout_s",
+                  value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=2.0))
+    r = call(peer, SetParameters, node + "/set_parameters", SetParameters.Request(parameters=[p]))
+    check("remote_control false: set_parameters is refused with the reason",
+          r is not None and not r.results[0].successful
+          and "remote control is closed" in r.results[0].reason, repr(r))
+    stop(proc)
+
+
 def simulated_time(args, peer, log):
     proc = start(args, log, ["-p", "use_sim_time:=true", "-r", "__node:=mini_sim"])
     node_seen(peer, "/mini_sim")
@@ -493,6 +517,7 @@ def main():
     with open(os.path.join(args.work, "others-%s.log" % RMW), "w") as log:
         try:
             simulated_time(args, peer, log)
+            remote_closed(args, peer, log)
             behaviour_layer(args, peer, log)
             broken_layer(args, peer, log)
             if CLI:
