@@ -22,10 +22,6 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct UnknownConstant;
 
-/// How long a refused or aborted action is first left out of the
-/// decisions.
-pub const REFUSED_FOR_NS: i64 = crate::policy::aside::FIRST_NS;
-
 /// A change in what the behaviour layer can do, for the node to say once.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Availability {
@@ -189,7 +185,7 @@ impl Feedback {
     fn migrate(&mut self) {
         for (code, until) in std::mem::take(&mut self.refused) {
             if let Some(a) = action_of_code(code) {
-                let first = until.saturating_sub(REFUSED_FOR_NS);
+                let first = until.saturating_sub(crate::policy::aside::FIRST_NS);
                 self.aside.failed(a, first, "refused before a restart");
             }
         }

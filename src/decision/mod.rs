@@ -286,14 +286,9 @@ impl DecisionLoop {
             let running = s
                 .running
                 .filter(|r| !before.is_some_and(|b| model.hold_ends(&b, &obs, *r)));
-            let situation = Situation {
-                observation: &obs,
-                env: None,
-                allowed,
-            };
             let a = s
                 .policy
-                .decide(situation)
+                .decide(Situation::observed_among(&obs, allowed))
                 .ok()
                 .filter(|d| d.is_finite())
                 .map(|d| committed(&d, running, s.policy.switch_cost(), &allowed));
@@ -421,13 +416,8 @@ impl DecisionLoop {
         if let Some(why) = self.forced_fallback.take() {
             return (self.heuristic.choose_among(obs, allowed), None, Some(why));
         }
-        let situation = Situation {
-            observation: obs,
-            env: None,
-            allowed: *allowed,
-        };
         let started = Instant::now();
-        let result = self.policy.decide(situation);
+        let result = self.policy.decide(Situation::observed_among(obs, *allowed));
         let elapsed = started.elapsed();
         let fault = match &result {
             Err(e) => Some(e.to_string()),

@@ -85,10 +85,15 @@ pub struct Situation<'a> {
 impl<'a> Situation<'a> {
     /// What the robot has: the observation alone.
     pub fn observed(observation: &'a Observation) -> Self {
+        Self::observed_among(observation, ALL_ALLOWED)
+    }
+
+    /// The observation, with only the `allowed` actions to choose from.
+    pub fn observed_among(observation: &'a Observation, allowed: Allowed) -> Self {
         Situation {
             observation,
             env: None,
-            allowed: ALL_ALLOWED,
+            allowed,
         }
     }
 }

@@ -208,11 +208,8 @@ impl BehaviourClient {
         if !self.ready && self.lost.is_none() {
             let seen = self.server_seen();
             if seen && self.seen {
-                self.ready = true;
                 presence = Some(Presence::Found);
-                if let Some(cmd) = self.unsent.take() {
-                    self.command(&cmd);
-                }
+                self.serve_unsent();
             }
             self.seen = seen;
         }
@@ -221,11 +218,8 @@ impl BehaviourClient {
             && answered
         {
             self.lost = None;
-            self.ready = true;
             presence = Some(Presence::Back(since.elapsed()));
-            if let Some(cmd) = self.unsent.take() {
-                self.command(&cmd);
-            }
+            self.serve_unsent();
         }
         self.answers(&mut out);
         // Results before statuses: an end that both tell comes with the
@@ -238,6 +232,15 @@ impl BehaviourClient {
             self.lose(&mut out);
         }
         (out, presence)
+    }
+
+    /// A server is there (found, or back): the command that waited for
+    /// one goes out at once.
+    fn serve_unsent(&mut self) {
+        self.ready = true;
+        if let Some(cmd) = self.unsent.take() {
+            self.command(&cmd);
+        }
     }
 
     /// Whether the server answered a cancel request (a probe or a real

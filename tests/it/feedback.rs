@@ -3,10 +3,10 @@
 //! finished behaviour is a decision point. A scripted behaviour layer
 //! refuses some actions and starts others late.
 
-use mini_decision::decision::feedback::REFUSED_FOR_NS;
 use mini_decision::decision::*;
 use mini_decision::model::{Action, Model, ModelConfig};
 use mini_decision::msg::{self, BehaviourReport};
+use mini_decision::policy::aside::FIRST_NS as REFUSED_FOR_NS;
 use mini_decision::policy::{Decision, Policy, PolicyError, Situation, greedy};
 
 const S: i64 = 1_000_000_000;
@@ -299,24 +299,30 @@ impl Policy for Costly {
 /// raw values changed the behaviour every tick.
 #[test]
 fn commitment_holds_among_the_allowed_actions_when_the_first_choice_is_put_aside() {
-    let policy = Costly {
-        before: vec![Action::Wait],
-        after: [
-            (Action::PlayAlone, 12.0),
-            (Action::Meditate, 9.0),
-            (Action::Wait, 9.0),
-        ],
-        switch_at: 4,
-        calls: 0,
-        cost: 1.5,
+    // Wait runs first; then play_alone (put aside) leads, and meditate and
+    // wait swap their order every tick, within 0.6 of each other.
+    let looped_with = |cost: f32| {
+        let policy = Costly {
+            before: vec![Action::Wait],
+            after: [
+                (Action::PlayAlone, 12.0),
+                (Action::Meditate, 9.0),
+                (Action::Wait, 9.0),
+            ],
+            switch_at: 4,
+            calls: 0,
+            cost,
+        };
+        let mut l = DecisionLoop::new(
+            Model::new(ModelConfig::default()),
+            Box::new(policy),
+            InputConfig::default(),
+            None,
+        );
+        l.inputs.feedback.set_unavailable(&[Action::PlayAlone]);
+        l
     };
-    let mut l = DecisionLoop::new(
-        Model::new(ModelConfig::default()),
-        Box::new(policy),
-        InputConfig::default(),
-        None,
-    );
-    l.inputs.feedback.set_unavailable(&[Action::PlayAlone]);
+    let mut l = looped_with(1.5);
     let mut commands = Vec::new();
     for k in 0..40 {
         if let Some(c) = l.tick(k * TICK).command {
@@ -326,24 +332,7 @@ fn commitment_holds_among_the_allowed_actions_when_the_first_choice_is_put_aside
     assert_eq!(commands, ["wait"], "{commands:?}");
     assert_eq!(l.counters.refused_substituted, 36);
     // Without the cost, the same values flip between the two every tick.
-    let policy = Costly {
-        before: vec![Action::Wait],
-        after: [
-            (Action::PlayAlone, 12.0),
-            (Action::Meditate, 9.0),
-            (Action::Wait, 9.0),
-        ],
-        switch_at: 4,
-        calls: 0,
-        cost: 0.0,
-    };
-    let mut free = DecisionLoop::new(
-        Model::new(ModelConfig::default()),
-        Box::new(policy),
-        InputConfig::default(),
-        None,
-    );
-    free.inputs.feedback.set_unavailable(&[Action::PlayAlone]);
+    let mut free = looped_with(0.0);
     let flips = (0..40)
         .filter(|k| free.tick(k * TICK).command.is_some())
         .count();
